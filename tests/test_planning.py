@@ -152,3 +152,40 @@ def test_evaluate_rejects_bad_policies():
         solve_q(env, [True, False, True])
     with pytest.raises(ValueError, match="FourRooms"):
         solve_q("not a world", None)
+
+
+def test_planners_use_one_blas_thread_and_restore_the_callers_setting():
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from boolrl.planning import one_blas_thread
+
+    seen = []
+
+    @one_blas_thread
+    def probe():
+        seen.append({i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"})
+
+    def blas_threads():
+        return {i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = blas_threads()
+        probe()
+        after = blas_threads()
+    assert seen == [{1}]
+    assert after == before  # the caller's own setting is back
+    for planner in (solve_q, solve_evf, evaluate):
+        assert planner.__wrapped__  # each public planner is wrapped
+
+
+def test_planner_results_do_not_depend_on_the_callers_blas_threads():
+    from threadpoolctl import threadpool_limits
+
+    env = FourRooms(slip_prob=0.2)
+    task = Task.from_goals(env.goals, [(1, 1), (11, 11), (3, 9)])
+    out = []
+    for n in (1, 2):
+        with threadpool_limits(limits=n, user_api="blas"):
+            q = solve_q(env, task)
+            out.append((q, evaluate(env, task, q.argmax(axis=1))))
+    assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])

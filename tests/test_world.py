@@ -241,3 +241,36 @@ def test_task_from_goals_rejects_non_goals():
     assert hash(t) == hash(Task(t.bits.copy())) and t == Task(t.bits.copy())
     with pytest.raises(ValueError):
         t.bits[0] = False  # immutable
+
+
+def test_goal_index_by_index_or_cell_and_errors_name_the_problem():
+    env = FourRooms()
+    for i, cell in enumerate(env.goals):
+        assert env.goal_index(cell) == i == env.goal_index(i) == env.goal_index(np.int64(i))
+    with pytest.raises(boolrl.WorldError, match="not a goal"):
+        env.goal_index((2, 2))
+    with pytest.raises(boolrl.WorldError, match="out of range"):
+        env.goal_index(40)
+    for bad in (True, 1.0, "3", None, (1, 1, 7)):
+        with pytest.raises(boolrl.WorldError):
+            env.goal_index(bad)
+
+
+def test_check_world_is_the_one_world_check():
+    from boolrl.world import check_world
+
+    env = FourRooms()
+    assert check_world(env) is env
+    with pytest.raises(boolrl.WorldError, match="expected a FourRooms world, got str"):
+        check_world("world")
+    with pytest.raises(boolrl.PlanningError, match="got int"):
+        check_world(3, boolrl.PlanningError)
+
+
+def test_many_goals_are_checked_for_duplicates_in_linear_time():
+    layout = "\n".join(["#" * 152] + ["#" + "." * 150 + "#" for _ in range(150)] + ["#" * 152])
+    cells = [(r, c) for r in range(1, 151) for c in range(1, 151)][:20000]
+    env = FourRooms(layout=layout, goals=cells)  # a quadratic check would take many seconds
+    assert env.n_goals == 20000
+    with pytest.raises(boolrl.WorldError, match="listed twice"):
+        FourRooms(layout=layout, goals=cells[:10] + [cells[3]])

@@ -16,18 +16,44 @@ there, ending at any other goal pays 0.
 
 from __future__ import annotations
 
+import functools
 import weakref
-from typing import Any
+from typing import Any, Callable, TypeVar
 
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from .evf import EVF
 from .tasks import as_bits
-from .world import STAY, FourRooms, TabularModel
+from .world import STAY, FourRooms, TabularModel, check_world
 
 __all__ = ["solve_q", "solve_evf", "evaluate", "extended_reward", "PlanningError"]
 
 _IMPROVE_TOL = 1e-12
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+_BLAS: ThreadpoolController | None = None
+
+
+def one_blas_thread(fn: _F) -> _F:
+    """Run ``fn`` with BLAS limited to one thread, then restore the caller's setting.
+
+    The solves here are small (a few hundred states): BLAS threads only add overhead, and
+    on a busy two-core machine they oversubscribe the cores (a 0.15 s solve took 21 s).
+    One thread also makes the results independent of ``OPENBLAS_NUM_THREADS``: a
+    multi-threaded BLAS may sum in another order and change the last digit. The limit is
+    scoped to the call, so a reader's own numpy code keeps its threads.
+    """
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        global _BLAS
+        if _BLAS is None:
+            _BLAS = ThreadpoolController()
+        with _BLAS.limit(limits=1, user_api="blas"):
+            return fn(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
 _MAX_ITER = 10_000
 
 
@@ -94,11 +120,10 @@ def _optimal(model: TabularModel, reward: np.ndarray) -> np.ndarray:
 
 
 def _model(env: FourRooms) -> TabularModel:
-    if not isinstance(env, FourRooms):
-        raise PlanningError(f"expected a FourRooms world, got {type(env).__name__}")
-    return env.model
+    return check_world(env, PlanningError).model
 
 
+@one_blas_thread
 def solve_q(env: FourRooms, task: Any = None) -> np.ndarray:
     """The optimal ``Q*(s, a)`` of a task, shape (S, A).
 
@@ -129,6 +154,7 @@ def _upper(model: TabularModel) -> np.ndarray:
     return upper
 
 
+@one_blas_thread
 def solve_evf(env: FourRooms, task: Any = None) -> EVF:
     """The optimal extended ``Q̄*(s, g, a)`` of a task (Definition 2), as an :class:`EVF`.
 
@@ -159,6 +185,7 @@ def solve_evf(env: FourRooms, task: Any = None) -> EVF:
     return EVF(values, env.spec_key, upper, lower)
 
 
+@one_blas_thread
 def evaluate(env: FourRooms, task: Any, policy: np.ndarray) -> np.ndarray:
     """Exact expected discounted return of a policy from every start state, shape (S,).
 

@@ -66,6 +66,18 @@ class WorldError(ValueError):
     """A map, goal list, parameter or action is not valid for the world."""
 
 
+def check_world(env: Any, error: type[ValueError] = None) -> "FourRooms":
+    """Return ``env`` if it is a :class:`FourRooms` world, else raise ``error`` (a
+    ``ValueError`` subclass; :class:`WorldError` by default) naming what was passed.
+
+    The one place that answers "is this a world?"; modules pass their own error class so a
+    caller sees, e.g., a ``PlanningError`` from the planner.
+    """
+    if not isinstance(env, FourRooms):
+        raise (error or WorldError)(f"expected a FourRooms world, got {type(env).__name__}")
+    return env
+
+
 def parse_layout(layout: str) -> np.ndarray:
     """Parse an ASCII map into a bool array ``free[row, col]``.
 
@@ -279,6 +291,7 @@ class FourRooms(gym.Env):
             raise WorldError(f"render_mode must be None, 'ansi' or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
 
+        self._goal_lookup = {g: i for i, g in enumerate(self.goals)}
         self.task = task  # validated by the property setter
         self.observation_space = spaces.Discrete(len(self.cells))
         self.action_space = spaces.Discrete(len(ACTIONS))
@@ -288,6 +301,7 @@ class FourRooms(gym.Env):
     # validation ---------------------------------------------------------------------
     def _check_goals(self, goals: Sequence[tuple[int, int]]) -> tuple[tuple[int, int], ...]:
         out: list[tuple[int, int]] = []
+        seen: set[tuple[int, int]] = set()  # a set: 20,000 goals must not cost a quadratic scan
         for g in goals:
             try:
                 cell = (int(g[0]), int(g[1]))
@@ -297,8 +311,9 @@ class FourRooms(gym.Env):
                 raise WorldError(f"a goal must be a (row, col) pair, got {g!r}") from None
             if cell not in self._index:
                 raise WorldError(f"goal {cell} is not a free cell of the map")
-            if cell in out:
+            if cell in seen:
                 raise WorldError(f"goal {cell} is listed twice")
+            seen.add(cell)
             out.append(cell)
         if not out:
             raise WorldError("the world needs at least one goal")
@@ -353,6 +368,23 @@ class FourRooms(gym.Env):
     def free(self) -> np.ndarray:
         """Bool array ``free[row, col]`` of the map (a copy)."""
         return self._free.copy()
+
+    def goal_index(self, goal: Any) -> int:
+        """The index ``0..G-1`` of a goal given by its index or by its ``(row, col)`` cell.
+
+        Raises :class:`WorldError` for a cell that is not a goal, an index out of range, or
+        anything else (booleans and floats are not indices).
+        """
+        if isinstance(goal, tuple):
+            index = self._goal_lookup.get(goal) if len(goal) == 2 else None
+            if index is None:
+                raise WorldError(f"{goal} is not a goal of this world")
+            return index
+        if isinstance(goal, (bool, np.bool_)) or not isinstance(goal, (int, np.integer)):
+            raise WorldError(f"a goal is an index in 0..{self.n_goals - 1} or a (row, col) goal cell, got {goal!r}")
+        if not 0 <= goal < self.n_goals:
+            raise WorldError(f"goal index {goal} is out of range 0..{self.n_goals - 1}")
+        return int(goal)
 
     def state_of(self, cell: tuple[int, int]) -> int:
         """The state index of a free cell; a wall or off-map cell raises :class:`WorldError`."""
