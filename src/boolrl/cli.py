@@ -15,6 +15,8 @@ import json
 import sys
 from typing import Any, Callable, Sequence
 
+from .outputs import check_out_dir, output_set
+
 __all__ = ["main", "build_parser", "COMMANDS"]
 
 
@@ -23,14 +25,27 @@ def _add_common(p: argparse.ArgumentParser, *, seed: int = 0) -> None:
     p.add_argument("--seed", type=int, default=seed, help=f"random seed (default {seed})")
 
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
+#: Upper bounds of the size options: large enough for any experiment of the paper's kind
+#: (it uses 25 runs x 50 tasks, 1000 episodes), small enough that a typo such as
+#: ``--runs 1000000000`` is refused at once instead of failing after minutes.
+LIMITS = {"runs": 1000, "tasks": 2000, "episodes": 100_000, "samples": 10_000_000, "repeats": 100,
+          "zeroshot_tasks": 2000}
+
+
+def _count(name: str) -> Callable[[str], int]:
+    """An argparse type: a whole number in 1..LIMITS[name]."""
+    limit = LIMITS[name]
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number in 1..{limit:,}, got {text!r}") from None
+        if not 1 <= value <= limit:
+            raise argparse.ArgumentTypeError(f"expected a whole number in 1..{limit:,}, got {value:,}")
+        return value
+
+    return parse
 
 
 def _emit(result: dict[str, Any], as_json: bool) -> None:
@@ -54,9 +69,9 @@ def _add_bench(sub: Any) -> None:
         ),
     )
     _add_common(p)
-    p.add_argument("--runs", type=_positive, default=25, help="runs learned in lockstep (default 25)")
-    p.add_argument("--samples", type=_positive, default=5000, help="transitions per run (default 5000)")
-    p.add_argument("--repeats", type=_positive, default=3, help="timings of the fast learner, median taken (default 3)")
+    p.add_argument("--runs", type=_count("runs"), default=25, help=f"runs learned in lockstep (default 25, at most {LIMITS['runs']:,})")
+    p.add_argument("--samples", type=_count("samples"), default=5000, help=f"transitions per run (default 5000, at most {LIMITS['samples']:,})")
+    p.add_argument("--repeats", type=_count("repeats"), default=3, help="timings of the fast learner, median taken (default 3)")
     p.add_argument("--engine", choices=("auto", "numpy", "numba"), default="auto",
                    help="the fast learners' engine (default auto: numba when installed)")
     p.set_defaults(func=_cmd_bench)
@@ -105,8 +120,8 @@ def _add_lifelong(sub: Any) -> None:
     _add_common(p)
     p.add_argument("--distribution", choices=("best", "sampled", "worst"), default="sampled",
                    help="task distribution (default sampled)")
-    p.add_argument("--runs", type=_positive, default=25, help="independent lifetimes (default 25)")
-    p.add_argument("--tasks", type=_positive, default=50, help="tasks per lifetime (default 50)")
+    p.add_argument("--runs", type=_count("runs"), default=25, help=f"independent lifetimes (default 25, at most {LIMITS['runs']:,})")
+    p.add_argument("--tasks", type=_count("tasks"), default=50, help=f"tasks per lifetime (default 50, at most {LIMITS['tasks']:,})")
     p.add_argument("--agent", choices=("compose", "mask", "maxqinit"), default="compose",
                    help="compose: Algorithm 1 (default); mask: Algorithm 1 with the goal-set view's coverage "
                         "test (beyond the paper); maxqinit: the baseline on the same tasks")
@@ -120,15 +135,14 @@ def _add_lifelong(sub: Any) -> None:
 def _cmd_lifelong(args: argparse.Namespace) -> int:
     from .experiments import lifelong_result, summarise_lifelong, write_lifelong_csv
 
+    if args.out:
+        check_out_dir(args.out)  # before any work
     result = lifelong_result(distribution=args.distribution, runs=args.runs, tasks=args.tasks, agent=args.agent,
                              slip=args.slip, few_shot=args.few_shot, seed=args.seed, progress=_progress(args))
     if args.out:
-        from pathlib import Path
-
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        write_lifelong_csv(out / "lifelong.csv", {f"{args.agent}-{args.distribution}": result})
-        _lifelong_png(out / "lifelong.png", {f"{args.agent}-{args.distribution}": result})
+        with output_set(args.out) as out:
+            write_lifelong_csv(out / "lifelong.csv", {f"{args.agent}-{args.distribution}": result})
+            _lifelong_png(out / "lifelong.png", {f"{args.agent}-{args.distribution}": result})
     if args.json:
         print(json.dumps(result))
     else:
@@ -158,9 +172,9 @@ def _add_zeroshot(sub: Any) -> None:
         ),
     )
     _add_common(p)
-    p.add_argument("--tasks", type=_positive, default=50, help="random tasks (default 50)")
+    p.add_argument("--tasks", type=_count("zeroshot_tasks"), default=50, help=f"random tasks (default 50, at most {LIMITS['zeroshot_tasks']:,})")
     p.add_argument("--slip", type=_probability, default=0.0, help="slip probability (default 0)")
-    p.add_argument("--episodes", type=_positive, default=1000, help="Monte Carlo episodes per task (default 1000)")
+    p.add_argument("--episodes", type=_count("episodes"), default=1000, help=f"Monte Carlo episodes per task (default 1000, at most {LIMITS['episodes']:,})")
     _add_out(p)
     p.set_defaults(func=_cmd_zeroshot)
 
@@ -168,19 +182,18 @@ def _add_zeroshot(sub: Any) -> None:
 def _cmd_zeroshot(args: argparse.Namespace) -> int:
     from .experiments import write_zeroshot_csv, zeroshot_result
 
+    if args.out:
+        check_out_dir(args.out)  # before any work
     result = zeroshot_result(tasks=args.tasks, slip=args.slip, seed=args.seed, episodes=args.episodes,
                              progress=_progress(args))
     if args.out:
-        from pathlib import Path
-
         from . import plotting
 
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        write_zeroshot_csv(out / "zeroshot.csv", [result])
-        ax = plotting.figure2([r["optimal"] for r in result["tasks"]], [r["composed"] for r in result["tasks"]],
-                              title=f"slip {args.slip:g}")
-        (out / "zeroshot.png").write_bytes(plotting.to_png(ax.figure, dpi=120))
+        with output_set(args.out) as out:
+            write_zeroshot_csv(out / "zeroshot.csv", [result])
+            ax = plotting.figure2([r["optimal"] for r in result["tasks"]], [r["composed"] for r in result["tasks"]],
+                                  title=f"slip {args.slip:g}")
+            (out / "zeroshot.png").write_bytes(plotting.to_png(ax.figure, dpi=120))
     if args.json:
         print(json.dumps(result))
     else:
@@ -201,10 +214,10 @@ def _add_reproduce(sub: Any) -> None:
     )
     _add_common(p)
     p.add_argument("--out", metavar="DIR", default="boolrl-figures", help="output folder (default boolrl-figures)")
-    p.add_argument("--runs", type=_positive, default=25, help="lifetimes per series (default 25, the paper's)")
-    p.add_argument("--tasks", type=_positive, default=50, help="tasks per lifetime (default 50)")
-    p.add_argument("--zeroshot-tasks", type=_positive, default=50, help="random tasks of Figure 2 (default 50)")
-    p.add_argument("--episodes", type=_positive, default=1000, help="Monte Carlo episodes per task (default 1000)")
+    p.add_argument("--runs", type=_count("runs"), default=25, help="lifetimes per series (default 25, the paper's)")
+    p.add_argument("--tasks", type=_count("tasks"), default=50, help=f"tasks per lifetime (default 50, at most {LIMITS['tasks']:,})")
+    p.add_argument("--zeroshot-tasks", type=_count("zeroshot_tasks"), default=50, help="random tasks of Figure 2 (default 50)")
+    p.add_argument("--episodes", type=_count("episodes"), default=1000, help=f"Monte Carlo episodes per task (default 1000, at most {LIMITS['episodes']:,})")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_reproduce)
 
@@ -212,6 +225,7 @@ def _add_reproduce(sub: Any) -> None:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .experiments import reproduce
 
+    check_out_dir(args.out)  # before any work
     summary = reproduce(args.out, runs=args.runs, tasks=args.tasks, zeroshot_tasks=args.zeroshot_tasks,
                         episodes=args.episodes, seed=args.seed, progress=_progress(args))
     if args.json:
@@ -244,6 +258,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:  # boolrl's errors name the problem: show it without a traceback
         print(f"boolrl {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # output sets are written whole or not at all (boolrl.outputs)
+        print(f"boolrl {args.command}: interrupted; no output was left half-written", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

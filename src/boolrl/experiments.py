@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from .lifelong import run_lifelong, run_maxqinit, zeroshot_experiment
+from .outputs import check_out_dir, output_set
 from .world import FourRooms
 
 __all__ = ["lifelong_result", "zeroshot_result", "reproduce", "summarise_lifelong", "FIGURE2_SLIPS"]
@@ -102,8 +103,7 @@ def reproduce(out: str | Path, *, runs: int = 25, tasks: int = 50, zeroshot_task
 
     from . import plotting
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_out_dir(out)  # before any work: a file, an unwritable or a foreign folder is refused
     start = time.perf_counter()
     # The paper's baseline meets D_sampled's tasks; on D_worst's it shows what the same
     # single-goal tasks cost Q-learning with MaxQInit (a like-for-like comparison).
@@ -124,11 +124,12 @@ def reproduce(out: str | Path, *, runs: int = 25, tasks: int = 50, zeroshot_task
         bar.update()
     bar.close()
 
-    write_lifelong_csv(out / "figure3.csv", series)
-    write_zeroshot_csv(out / "figure2.csv", zs)
-    samples = {k: np.array([r["samples"] for r in v["runs"]]) for k, v in series.items()}
-    (out / "figure3.png").write_bytes(plotting.to_png(plotting.figure3(samples), dpi=120))
-    (out / "figure2.png").write_bytes(plotting.to_png(_figure2_panels(zs), dpi=120))
+    with output_set(out) as tmp:  # all four files appear together, or none do
+        write_lifelong_csv(tmp / "figure3.csv", series)
+        write_zeroshot_csv(tmp / "figure2.csv", zs)
+        samples = {k: np.array([r["samples"] for r in v["runs"]]) for k, v in series.items()}
+        (tmp / "figure3.png").write_bytes(plotting.to_png(plotting.figure3(samples), dpi=120))
+        (tmp / "figure2.png").write_bytes(plotting.to_png(_figure2_panels(zs), dpi=120))
 
     gaps = {}
     for res in zs:

@@ -139,11 +139,32 @@ def _move(free: np.ndarray, cell: tuple[int, int], direction: int) -> tuple[int,
     return cell
 
 
+#: Longest episode a world may ask for (``max_steps``); learners keep γ^0..γ^max_steps.
+MAX_STEPS_LIMIT = 1_000_000
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
+
+
+def as_cell(value: Any, what: str = "a cell") -> tuple[int, int]:
+    """``value`` as a ``(row, col)`` pair of Python ints, or :class:`WorldError`.
+
+    Only a pair (tuple, list or 1-d array) of two integers is a cell: ``(1.9, 1.9)``,
+    ``(1, 1, 7)``, ``"11"``, booleans and infinities are rejected, never rounded.
+    """
+    if isinstance(value, np.ndarray):
+        value = tuple(value.tolist()) if value.ndim == 1 else None
+    if not isinstance(value, (tuple, list)) or len(value) != 2 or not all(_is_int(v) for v in value):
+        raise WorldError(f"{what} must be a (row, col) pair of integers, got {value!r}")
+    return int(value[0]), int(value[1])
+
+
 def _check_probability(name: str, value: float, *, open_low: bool, open_high: bool) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise WorldError(f"{name} must be a number, got {value!r}") from None
+    # bools and strings are not probabilities, although float() would accept them
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise WorldError(f"{name} must be a number, got {value!r}")
+    x = float(value)
     low_ok = x > 0 if open_low else x >= 0
     high_ok = x < 1 if open_high else x <= 1
     if not (np.isfinite(x) and low_ok and high_ok):
@@ -284,8 +305,8 @@ class FourRooms(gym.Env):
 
         self.slip_prob = _check_probability("slip_prob", slip_prob, open_low=False, open_high=False)
         self.gamma = _check_probability("gamma", gamma, open_low=True, open_high=True)
-        if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-            raise WorldError(f"max_steps must be a positive integer, got {max_steps!r}")
+        if not _is_int(max_steps) or not 1 <= max_steps <= MAX_STEPS_LIMIT:
+            raise WorldError(f"max_steps must be an integer in 1..{MAX_STEPS_LIMIT:,}, got {max_steps!r}")
         self.max_steps = int(max_steps)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise WorldError(f"render_mode must be None, 'ansi' or 'rgb_array', got {render_mode!r}")
@@ -303,12 +324,7 @@ class FourRooms(gym.Env):
         out: list[tuple[int, int]] = []
         seen: set[tuple[int, int]] = set()  # a set: 20,000 goals must not cost a quadratic scan
         for g in goals:
-            try:
-                cell = (int(g[0]), int(g[1]))
-                if len(g) != 2:
-                    raise TypeError
-            except (TypeError, ValueError, IndexError):
-                raise WorldError(f"a goal must be a (row, col) pair, got {g!r}") from None
+            cell = as_cell(g, "a goal")
             if cell not in self._index:
                 raise WorldError(f"goal {cell} is not a free cell of the map")
             if cell in seen:
@@ -388,18 +404,22 @@ class FourRooms(gym.Env):
 
     def state_of(self, cell: tuple[int, int]) -> int:
         """The state index of a free cell; a wall or off-map cell raises :class:`WorldError`."""
-        try:
-            key = (int(cell[0]), int(cell[1]))
-        except (TypeError, ValueError, IndexError):
-            raise WorldError(f"a cell must be a (row, col) pair, got {cell!r}") from None
+        key = as_cell(cell)
         if key not in self._index:
             raise WorldError(f"cell {key} is a wall or outside the map")
         return self._index[key]
 
     # gymnasium API ------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if options is None:
+            options = {}
+        if not isinstance(options, dict):
+            raise WorldError(f"reset options must be a dict, got {type(options).__name__}")
+        unknown = sorted(map(repr, set(options) - {"start"}))
+        if unknown:
+            raise WorldError(f"unknown reset option(s) {', '.join(unknown)}; the only option is 'start'")
         super().reset(seed=seed)
-        start = (options or {}).get("start")
+        start = options.get("start")
         if start is None:
             self._state = int(self.np_random.integers(len(self.cells)))
         else:
