@@ -54,9 +54,9 @@ def test_zeroshot_returns_are_the_exact_optimal_ones(tmp_path, capsys):
 
 @pytest.mark.parametrize("args, words", [
     (["lifelong", "--slip", "1.5"], "probability"),
-    (["lifelong", "--runs", "0"], "positive integer"),
+    (["lifelong", "--runs", "0"], "whole number in 1.."),
     (["lifelong", "--distribution", "median"], "invalid choice"),
-    (["zeroshot", "--tasks", "many"], "positive integer"),
+    (["zeroshot", "--tasks", "many"], "whole number in 1.."),
 ])
 def test_bad_arguments_exit_2_with_a_message(args, words):
     out = _run(*args)
