@@ -5,7 +5,7 @@ from collections import deque
 import numpy as np
 import pytest
 
-from boolrl import STAY, FourRooms, Task, evaluate, solve_evf, solve_q
+from boolrl import STAY, FourRooms, PlanningError, Task, evaluate, solve_evf, solve_q
 
 TOL = 1e-10
 
@@ -189,3 +189,46 @@ def test_planner_results_do_not_depend_on_the_callers_blas_threads():
             q = solve_q(env, task)
             out.append((q, evaluate(env, task, q.argmax(axis=1))))
     assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
+
+
+def _open_map(n: int) -> str:
+    return "\n".join(["#" * (n + 2)] + ["#" + "." * n + "#" for _ in range(n)] + ["#" * (n + 2)])
+
+
+@pytest.mark.parametrize("slip", [0.0, 0.1, 0.3])
+@pytest.mark.parametrize("layout", ["four_rooms", "open12"])
+def test_sparse_planners_equal_the_dense_ones(monkeypatch, slip, layout):
+    """The sparse path (large worlds) against the dense one (small worlds), to 1e-12."""
+    from boolrl import planning
+
+    kw = {} if layout == "four_rooms" else {"layout": _open_map(12), "goals": [(1, 1), (12, 12), (6, 7), (3, 10)]}
+    results = {}
+    for path, limit in (("dense", 10**9), ("sparse", 0)):
+        monkeypatch.setattr(planning, "DENSE_STATES", limit)
+        env = FourRooms(slip_prob=slip, **kw)  # a new world: no cached Q̄*_MAX is shared
+        task = Task(np.random.default_rng(3).random(env.n_goals) < 0.5)
+        q = solve_q(env, task)
+        evf = solve_evf(env, task)
+        stochastic = np.random.default_rng(5).dirichlet(np.ones(5), size=env.n_states)
+        results[path] = (q, evf.values, evaluate(env, task, q.argmax(axis=1)), evaluate(env, task, stochastic))
+    for dense, sparse_ in zip(results["dense"], results["sparse"]):
+        assert dense.shape == sparse_.shape
+        assert np.abs(dense - sparse_).max() < 1e-12
+
+
+def test_the_planner_refuses_tables_over_its_limit_up_front(monkeypatch):
+    from boolrl import planning
+
+    env = FourRooms(layout=_open_map(30))  # every one of the 900 cells a goal
+    monkeypatch.setattr(planning, "MAX_TABLE_BYTES", 10 * 2**20)
+    with pytest.raises(PlanningError, match="900 states x 900 goals x 5 actions"):
+        solve_evf(env, Task.full(env.n_goals))
+
+
+def test_the_dense_p_is_for_small_worlds_only():
+    from boolrl import WorldError
+
+    env = FourRooms(layout=_open_map(150), goals=[(1, 1)])
+    assert env.model.next_states.shape == (22500, 5, 1)  # sparse: O(S·A·K)
+    with pytest.raises(WorldError, match="dense P"):
+        env.model.P

@@ -21,6 +21,8 @@ import weakref
 from typing import Any, Callable, TypeVar
 
 import numpy as np
+from scipy import sparse
+from scipy.sparse import linalg as splinalg
 from threadpoolctl import ThreadpoolController
 
 from .evf import EVF
@@ -71,6 +73,47 @@ def extended_reward(model: TabularModel, task: Any) -> np.ndarray:
     return rbar
 
 
+#: Worlds with at most this many states are solved with dense matrices (exact LAPACK
+#: solves; fastest for small maps, and the numbers the book and tests were written with);
+#: larger worlds use sparse matrices (scipy.sparse, SuperLU), which need O(S·A·K) memory.
+DENSE_STATES = 1024
+#: Dense batched solves are split so that one batch holds at most this many bytes.
+_DENSE_BATCH_BYTES = 256 * 2**20
+#: The largest tables (S·G·A floats) a planner call may build; larger requests are refused
+#: up front with a PlanningError instead of failing with a MemoryError later.
+MAX_TABLE_BYTES = 2 * 2**30
+
+
+def _check_size(S: int, K: int, A: int, what: str) -> None:
+    need = S * K * A * 8
+    if need > MAX_TABLE_BYTES:
+        raise PlanningError(f"{what} needs tables of {S:,} states x {K:,} goals x {A} actions "
+                            f"= {need / 2**30:.1f} GiB each, over the limit of {MAX_TABLE_BYTES / 2**30:.0f} GiB "
+                            "(planning.MAX_TABLE_BYTES)")
+
+
+def _dense(model: TabularModel) -> bool:
+    return model.n_states <= DENSE_STATES
+
+
+def _transitions(model: TabularModel) -> sparse.csr_matrix:
+    """The model as a sparse (S·A, S) matrix: row ``s·A + a`` holds ``P(· | s, a)``."""
+    S, A, K = model.next_states.shape
+    rows = np.repeat(np.arange(S * A), K)
+    m = sparse.csr_matrix((model.probs.ravel(), (rows, model.next_states.ravel())), shape=(S * A, S))
+    m.eliminate_zeros()
+    return m
+
+
+def _policy_matrix(model: TabularModel, policy: np.ndarray) -> sparse.csr_matrix:
+    """``P_π`` (S, S) of a deterministic policy (S,), with terminal transitions removed."""
+    S = model.n_states
+    s = np.arange(S)
+    nxt, prob = model.next_states[s, policy], model.probs[s, policy] * ~model.terminal[s, policy][:, None]
+    rows = np.repeat(s, nxt.shape[1])
+    return sparse.csr_matrix((prob.ravel(), (rows, nxt.ravel())), shape=(S, S))
+
+
 def _evaluate_columns(model: TabularModel, reward: np.ndarray, policy: np.ndarray) -> np.ndarray:
     """Exact values of deterministic policies, one per column.
 
@@ -79,18 +122,42 @@ def _evaluate_columns(model: TabularModel, reward: np.ndarray, policy: np.ndarra
     """
     S, K = policy.shape
     s = np.arange(S)[:, None]
-    cont = ~model.terminal[s, policy]  # (S, K)
-    P_pi = model.P[s, policy, :] * cont[:, :, None]  # (S, K, S')
     r_pi = reward[s, policy, np.arange(K)[None, :]]  # (S, K)
-    M = np.eye(S)[None, :, :] - model.gamma * np.transpose(P_pi, (1, 0, 2))  # (K, S, S')
-    return np.linalg.solve(M, r_pi.T[:, :, None])[:, :, 0].T
+    if not _dense(model):
+        eye = sparse.identity(S, format="csc")
+        return np.column_stack([
+            splinalg.spsolve((eye - model.gamma * _policy_matrix(model, policy[:, k])).tocsc(), r_pi[:, k])
+            for k in range(K)])
+    out = np.empty((S, K))
+    batch = max(1, _DENSE_BATCH_BYTES // (2 * S * S * 8))
+    for k0 in range(0, K, batch):
+        ks = slice(k0, min(K, k0 + batch))
+        cont = ~model.terminal[s, policy[:, ks]]  # (S, k)
+        P_pi = model.P[s, policy[:, ks], :] * cont[:, :, None]  # (S, k, S')
+        M = np.eye(S)[None, :, :] - model.gamma * np.transpose(P_pi, (1, 0, 2))  # (k, S, S')
+        out[:, ks] = np.linalg.solve(M, r_pi[:, ks].T[:, :, None])[:, :, 0].T
+    return out
 
 
 def _backup(model: TabularModel, reward: np.ndarray, V: np.ndarray) -> np.ndarray:
     """One Bellman backup: ``Q[s, a, k]`` from ``V[s', k]``."""
     S, A = model.n_states, model.n_actions
-    nxt = (model.P.reshape(S * A, S) @ V).reshape(S, A, -1)
+    if _dense(model):
+        nxt = (model.P.reshape(S * A, S) @ V).reshape(S, A, -1)
+    else:
+        nxt = np.asarray(_transitions_cached(model) @ V).reshape(S, A, -1)
     return reward + model.gamma * (~model.terminal)[:, :, None] * nxt
+
+
+# the sparse (S·A, S) matrix of each large world, built once (keyed weakly by its model)
+_TRANSITIONS: "weakref.WeakKeyDictionary[TabularModel, sparse.csr_matrix]" = weakref.WeakKeyDictionary()
+
+
+def _transitions_cached(model: TabularModel) -> sparse.csr_matrix:
+    m = _TRANSITIONS.get(model)
+    if m is None:
+        m = _TRANSITIONS[model] = _transitions(model)
+    return m
 
 
 def _optimal(model: TabularModel, reward: np.ndarray) -> np.ndarray:
@@ -147,6 +214,7 @@ def _upper(model: TabularModel) -> np.ndarray:
     """Q̄*_MAX (S, G, A): every goal's "end at g, paid 1" problem, by policy iteration."""
     upper = _UPPER_CACHE.get(model)
     if upper is None:
+        _check_size(model.n_states, model.n_goals, model.n_actions, "the extended value function")
         rbar = extended_reward(model, np.ones(model.n_goals, dtype=bool))  # (S, G, A)
         upper = np.ascontiguousarray(np.transpose(_optimal(model, np.transpose(rbar, (0, 2, 1))), (0, 2, 1)))
         upper.setflags(write=False)
@@ -215,7 +283,12 @@ def evaluate(env: FourRooms, task: Any, policy: np.ndarray) -> np.ndarray:
         raise PlanningError(f"policy must have shape ({S},) or ({S}, {A}), got {pol.shape}")
     R = model.reward(bits)
     cont = pi * ~model.terminal  # (S, A): probability of acting a and continuing
-    P_pi = np.einsum("sa,sat->st", cont, model.P)
     r_pi = (pi * R).sum(axis=1)
-    return np.linalg.solve(np.eye(S) - model.gamma * P_pi, r_pi)
+    if _dense(model):
+        P_pi = np.einsum("sa,sat->st", cont, model.P)
+        return np.linalg.solve(np.eye(S) - model.gamma * P_pi, r_pi)
+    K = model.next_states.shape[2]
+    weights = (cont[:, :, None] * model.probs).ravel()  # (S·A·K,)
+    P_pi = sparse.csr_matrix((weights, (np.repeat(np.arange(S), A * K), model.next_states.ravel())), shape=(S, S))
+    return splinalg.spsolve((sparse.identity(S, format="csc") - model.gamma * P_pi).tocsc(), r_pi)
 

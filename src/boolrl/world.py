@@ -186,14 +186,25 @@ class WorldSpec:
     gamma: float
 
 
+#: The dense ``P`` (S, A, S) is built on request only up to this many bytes (teaching maps);
+#: planners and learners never need it.
+DENSE_P_LIMIT_BYTES = 512 * 2**20
+
+
 @dataclass(frozen=True, eq=False)
 class TabularModel:
-    """The world's dynamics as arrays (read-only).
+    """The world's dynamics as arrays (read-only), stored sparsely.
+
+    Each ``(s, a)`` has at most ``K`` successors (K ≤ 4 here: a move can slip to the three
+    other directions; STAY has one), so the model takes O(S·A·K) memory, not O(S²·A).
 
     Attributes
     ----------
-    P : ndarray, shape (S, A, S)
-        ``P[s, a, s']`` is the probability that action ``a`` in state ``s`` leads to ``s'``.
+    next_states : ndarray of int, shape (S, A, K)
+        ``next_states[s, a, k]`` is the k-th state reachable from ``(s, a)``, in increasing
+        order; rows with fewer than ``K`` successors are padded with their last successor.
+    probs : ndarray of float, shape (S, A, K)
+        The probability of each successor (0 on padding); each row sums to 1.
     terminal : ndarray of bool, shape (S, A)
         True where the transition ends the episode: STAY on a goal cell.
     goal_states : ndarray of int, shape (G,)
@@ -204,7 +215,8 @@ class TabularModel:
         Discount factor.
     """
 
-    P: np.ndarray
+    next_states: np.ndarray
+    probs: np.ndarray
     terminal: np.ndarray
     goal_states: np.ndarray
     goal_of_state: np.ndarray
@@ -212,11 +224,11 @@ class TabularModel:
 
     @property
     def n_states(self) -> int:
-        return self.P.shape[0]
+        return self.terminal.shape[0]
 
     @property
     def n_actions(self) -> int:
-        return self.P.shape[1]
+        return self.terminal.shape[1]
 
     @property
     def n_goals(self) -> int:
@@ -228,6 +240,52 @@ class TabularModel:
         r = np.zeros((self.n_states, self.n_actions))
         r[self.goal_states[bits], STAY] = 1.0
         return r
+
+    @cached_property
+    def P(self) -> np.ndarray:
+        """The dense transition tensor ``P[s, a, s']``, shape (S, A, S) — for teaching.
+
+        Built on first use from the sparse arrays (the same numbers). Refused with a
+        :class:`WorldError` above :data:`DENSE_P_LIMIT_BYTES`: large worlds have no dense form.
+        """
+        S, A = self.n_states, self.n_actions
+        need = S * A * S * 8
+        if need > DENSE_P_LIMIT_BYTES:
+            raise WorldError(f"the dense P of this world would take {need / 2**30:.1f} GiB "
+                             f"(limit {DENSE_P_LIMIT_BYTES / 2**30:.1f} GiB); use next_states/probs")
+        P = np.zeros((S, A, S))
+        s, a = np.meshgrid(np.arange(S), np.arange(A), indexing="ij")
+        for k in range(self.next_states.shape[2]):
+            real = self.probs[:, :, k] > 0
+            P[s[real], a[real], self.next_states[:, :, k][real]] = self.probs[:, :, k][real]
+        P.setflags(write=False)
+        return P
+
+    @cached_property
+    def _successors(self) -> tuple[np.ndarray, np.ndarray]:
+        cum = np.cumsum(self.probs, axis=2)
+        # rounding must never leave a uniform u in [cum[-1], 1) without a successor:
+        # the last real entry and the padding are exactly 1.0
+        cum[self.probs == 0] = 1.0
+        last = (self.probs > 0).sum(axis=2) - 1
+        np.put_along_axis(cum, last[:, :, None], 1.0, axis=2)
+        cum.setflags(write=False)
+        return self.next_states, cum
+
+    def successors(self) -> tuple[np.ndarray, np.ndarray]:
+        """The successors of every ``(s, a)`` and their cumulative probabilities.
+
+        Returns ``(next_states, cum)``, both (S, A, K): the successor drawn with a uniform
+        ``u`` in [0, 1) is ``next_states[s, a, #(cum[s, a] <= u)]``.
+        """
+        return self._successors
+
+    def sample_next(self, s: Any, a: Any, u: Any) -> np.ndarray:
+        """Successor states for arrays of states, actions and uniforms in [0, 1) (same shape)."""
+        succ, cum = self._successors
+        s, a, u = np.asarray(s), np.asarray(a), np.asarray(u)
+        k = (cum[s, a] <= u[..., None]).sum(axis=-1)
+        return succ[s, a, k]
 
 
 class FourRooms(gym.Env):
@@ -353,24 +411,37 @@ class FourRooms(gym.Env):
 
     @cached_property
     def model(self) -> TabularModel:
-        """The exact tabular model of the dynamics (built once per world)."""
+        """The exact tabular model of the dynamics (built once per world, sparse)."""
         S, A = len(self.cells), len(ACTIONS)
-        P = np.zeros((S, A, S))
+        K = _N_MOVES if self.slip_prob > 0 else 1
+        next_states = np.zeros((S, A, K), dtype=np.int64)
+        probs = np.zeros((S, A, K))
         slip_each = self.slip_prob / (_N_MOVES - 1)
         for s, cell in enumerate(self.cells):
             for a in range(_N_MOVES):
+                landing: dict[int, float] = {}  # summed in direction order, as a dense P would be
                 for d in range(_N_MOVES):
                     p = 1.0 - self.slip_prob if d == a else slip_each
-                    P[s, a, self._index[_move(self._free, cell, d)]] += p
-            P[s, STAY, s] = 1.0
+                    if p > 0:
+                        t = self._index[_move(self._free, cell, d)]
+                        landing[t] = landing.get(t, 0.0) + p
+                order = sorted(landing)
+                next_states[s, a, : len(order)] = order
+                next_states[s, a, len(order):] = order[-1]
+                probs[s, a, : len(order)] = [landing[t] for t in order]
+            next_states[s, STAY, :] = s
+            probs[s, STAY, 0] = 1.0
+        K_used = int((probs > 0).sum(axis=2).max())
+        next_states = np.ascontiguousarray(next_states[:, :, :K_used])
+        probs = np.ascontiguousarray(probs[:, :, :K_used])
         goal_states = np.array([self._index[g] for g in self.goals], dtype=np.int64)
         goal_of_state = np.full(S, -1, dtype=np.int64)
         goal_of_state[goal_states] = np.arange(len(self.goals))
         terminal = np.zeros((S, A), dtype=bool)
         terminal[goal_states, STAY] = True
-        for arr in (P, goal_states, goal_of_state, terminal):
+        for arr in (next_states, probs, goal_states, goal_of_state, terminal):
             arr.setflags(write=False)
-        return TabularModel(P, terminal, goal_states, goal_of_state, self.gamma)
+        return TabularModel(next_states, probs, terminal, goal_states, goal_of_state, self.gamma)
 
     @property
     def n_states(self) -> int:
