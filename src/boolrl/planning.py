@@ -27,7 +27,7 @@ from threadpoolctl import ThreadpoolController
 
 from .evf import EVF
 from .tasks import as_bits
-from .world import STAY, FourRooms, TabularModel, check_world
+from .world import PAPER_REWARDS, STAY, FourRooms, TabularModel, check_world
 
 __all__ = ["solve_q", "solve_evf", "evaluate", "extended_reward", "PlanningError"]
 
@@ -64,12 +64,19 @@ class PlanningError(ValueError):
 
 
 def extended_reward(model: TabularModel, task: Any) -> np.ndarray:
-    """``r̄(s, g, a)`` of Definition 1, shape (S, G, A)."""
+    """``r̄(s, g, a)`` of Definition 1, shape (S, G, A).
+
+    Ending at the target goal ``g`` pays the task's reward there; ending at any other goal
+    pays ``rewards.wrong_goal`` (0 in the paper's convention, the penalty N in the earlier
+    paper's); every other transition pays ``rewards.step``.
+    """
     bits = as_bits(task, model.n_goals)
     S, A, G = model.n_states, model.n_actions, model.n_goals
-    rbar = np.zeros((S, G, A))
+    rw = model.rewards
+    rbar = np.full((S, G, A), rw.step)
+    rbar[model.goal_states, :, STAY] = rw.wrong_goal
     g = np.arange(G)
-    rbar[model.goal_states, g, STAY] = bits.astype(float)  # STAY at goal g itself; other goals pay 0
+    rbar[model.goal_states, g, STAY] = np.where(bits, rw.desired, rw.undesired)  # STAY at goal g itself
     return rbar
 
 
@@ -114,6 +121,24 @@ def _policy_matrix(model: TabularModel, policy: np.ndarray) -> sparse.csr_matrix
     return sparse.csr_matrix((prob.ravel(), (rows, nxt.ravel())), shape=(S, S))
 
 
+def _ends(model: TabularModel, weights: np.ndarray) -> np.ndarray:
+    """States from which a policy ends the episode with probability 1, bool (S,).
+
+    ``weights`` (S, A) are the policy's action probabilities. A state ends surely iff it
+    can reach an episode end: in a finite chain, the states that cannot are exactly those
+    trapped in endless walks (worth −∞ under γ = 1 and a step penalty).
+    """
+    acts = weights > 0
+    exits = (acts & model.terminal).any(axis=1)
+    moves = acts[:, :, None] & ~model.terminal[:, :, None] & (model.probs > 0)  # (S, A, K)
+    reach = exits.copy()
+    while True:
+        grown = reach | (moves & reach[model.next_states]).any(axis=(1, 2))
+        if np.array_equal(grown, reach):
+            return reach
+        reach = grown
+
+
 def _evaluate_columns(model: TabularModel, reward: np.ndarray, policy: np.ndarray) -> np.ndarray:
     """Exact values of deterministic policies, one per column.
 
@@ -123,6 +148,10 @@ def _evaluate_columns(model: TabularModel, reward: np.ndarray, policy: np.ndarra
     S, K = policy.shape
     s = np.arange(S)[:, None]
     r_pi = reward[s, policy, np.arange(K)[None, :]]  # (S, K)
+    if model.gamma == 1:
+        for k in range(K):  # policy iteration from a terminating policy keeps terminating
+            if not _ends(model, np.eye(model.n_actions, dtype=bool)[policy[:, k]]).all():  # pragma: no cover
+                raise PlanningError("policy iteration met a policy that never ends the episode (γ = 1)")
     if not _dense(model):
         eye = sparse.identity(S, format="csc")
         return np.column_stack([
@@ -238,6 +267,10 @@ def solve_evf(env: FourRooms, task: Any = None) -> EVF:
     The EVF carries the world's exact bounds: ``Q̄*_MAX`` (every goal desired) and
     ``Q̄*_MIN`` (no goal desired, which is 0 since rewards lie in [0, 1]).
 
+    In another reward convention (a step reward or a wrong-goal penalty, see
+    :class:`~boolrl.world.Rewards`) the scaling does not hold: the task and both bounds are
+    solved in full, each by policy iteration over its ``G`` problems.
+
     Parameters
     ----------
     env : FourRooms
@@ -246,11 +279,38 @@ def solve_evf(env: FourRooms, task: Any = None) -> EVF:
     """
     model = _model(env)
     bits = env.task.bits if task is None else as_bits(task, model.n_goals)
+    if model.rewards != PAPER_REWARDS:
+        return _solve_evf_general(env, model, bits)
     upper = _upper(model)
     lower = np.zeros(upper.shape)
     lower.setflags(write=False)
     values = upper if bits.all() else upper * bits[None, :, None]
     return EVF(values, env.spec_key, upper, lower)
+
+
+def _solve_extended(model: TabularModel, bits: np.ndarray) -> np.ndarray:
+    """Q̄* (S, G, A) of one task by policy iteration on its G "end at g" problems."""
+    _check_size(model.n_states, model.n_goals, model.n_actions, "the extended value function")
+    rbar = extended_reward(model, bits)
+    return np.ascontiguousarray(np.transpose(_optimal(model, np.transpose(rbar, (0, 2, 1))), (0, 2, 1)))
+
+
+def _solve_evf_general(env: FourRooms, model: TabularModel, bits: np.ndarray) -> EVF:
+    """Any reward convention: each task, and both bounds, solved in full (no scaling trick)."""
+    bounds = _BOUNDS_CACHE.get(model)
+    if bounds is None:
+        G = model.n_goals
+        bounds = (_solve_extended(model, np.ones(G, dtype=bool)), _solve_extended(model, np.zeros(G, dtype=bool)))
+        for b in bounds:
+            b.setflags(write=False)
+        _BOUNDS_CACHE[model] = bounds
+    upper, lower = bounds
+    values = upper if bits.all() else lower if not bits.any() else _solve_extended(model, bits)
+    return EVF(values, env.spec_key, upper, lower)
+
+
+# Q̄*_MAX and Q̄*_MIN of worlds with another reward convention (keyed weakly by the model).
+_BOUNDS_CACHE: "weakref.WeakKeyDictionary[TabularModel, tuple[np.ndarray, np.ndarray]]" = weakref.WeakKeyDictionary()
 
 
 @one_blas_thread
@@ -284,6 +344,8 @@ def evaluate(env: FourRooms, task: Any, policy: np.ndarray) -> np.ndarray:
     R = model.reward(bits)
     cont = pi * ~model.terminal  # (S, A): probability of acting a and continuing
     r_pi = (pi * R).sum(axis=1)
+    if model.gamma == 1:
+        return _evaluate_undiscounted(model, pi, cont, r_pi)
     if _dense(model):
         P_pi = np.einsum("sa,sat->st", cont, model.P)
         return np.linalg.solve(np.eye(S) - model.gamma * P_pi, r_pi)
@@ -292,3 +354,18 @@ def evaluate(env: FourRooms, task: Any, policy: np.ndarray) -> np.ndarray:
     P_pi = sparse.csr_matrix((weights, (np.repeat(np.arange(S), A * K), model.next_states.ravel())), shape=(S, S))
     return splinalg.spsolve((sparse.identity(S, format="csc") - model.gamma * P_pi).tocsc(), r_pi)
 
+
+
+def _evaluate_undiscounted(model: TabularModel, pi: np.ndarray, cont: np.ndarray, r_pi: np.ndarray) -> np.ndarray:
+    """γ = 1: the expected total reward; −∞ where the policy may walk forever (step < 0)."""
+    S, A, K = model.next_states.shape
+    ends = _ends(model, pi)
+    V = np.full(S, -np.inf)
+    idx = np.flatnonzero(ends)
+    if idx.size:
+        weights = (cont[:, :, None] * model.probs).ravel()
+        P_pi = sparse.csr_matrix((weights, (np.repeat(np.arange(S), A * K), model.next_states.ravel())),
+                                 shape=(S, S))[idx][:, idx]  # a state that ends surely only reaches such states
+        M = (sparse.identity(idx.size, format="csc") - P_pi).tocsc()
+        V[idx] = splinalg.spsolve(M, r_pi[idx]) if idx.size > 1 else r_pi[idx] / M.toarray()[0]
+    return V

@@ -174,6 +174,56 @@ def _check_probability(name: str, value: float, *, open_low: bool, open_high: bo
 
 
 @dataclass(frozen=True)
+class Rewards:
+    """What a transition pays: the reward convention of a world.
+
+    The paper's convention (the default, :data:`PAPER_REWARDS`): every transition pays 0
+    except STAY on a goal, which ends the episode and pays ``desired`` = r_MAX = 1 if the
+    task desires that goal and ``undesired`` = r_MIN = 0 otherwise; discounted (γ < 1).
+    In the extended reward (Definition 1) ending at a goal other than the target pays
+    ``wrong_goal`` = 0.
+
+    The earlier Boolean task algebra paper (Nangue Tasse, James & Rosman 2020a) and the
+    authors' code use a stochastic-shortest-path convention instead: a step penalty
+    (``step`` < 0, e.g. −0.1), a larger ``desired`` (e.g. 2), γ = 1, and a wrong-goal
+    penalty N for extended values (``wrong_goal``, N = (r_MIN − r_MAX)·D with D the map's
+    diameter, see :func:`authors_rewards`). With a step penalty, Q̄*_M is no longer
+    r_M(g)·Q̄*_MAX, so the planner solves each task's extended problem in full.
+
+    Parameters
+    ----------
+    step : float
+        Reward of every transition that does not end the episode.
+    desired, undesired : float
+        r_MAX and r_MIN: STAY on a goal the task desires / does not desire.
+    wrong_goal : float
+        Extended reward (Definition 1) for ending at a goal other than the target.
+    """
+
+    step: float = 0.0
+    desired: float = 1.0
+    undesired: float = 0.0
+    wrong_goal: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("step", "desired", "undesired", "wrong_goal"):
+            value = getattr(self, name)
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)) \
+                    or not np.isfinite(value):
+                raise WorldError(f"rewards.{name} must be a finite number, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if not self.desired > self.undesired:
+            raise WorldError(f"rewards: desired ({self.desired}) must exceed undesired ({self.undesired})")
+        if self.wrong_goal > self.undesired:
+            raise WorldError(f"rewards: wrong_goal ({self.wrong_goal}) must not exceed undesired ({self.undesired}): "
+                             "ending at the wrong goal may not pay more than ending at an undesired one")
+
+
+#: The paper's reward convention: 1 at a desired goal, 0 everywhere else, discounted.
+PAPER_REWARDS = Rewards()
+
+
+@dataclass(frozen=True)
 class WorldSpec:
     """What makes two worlds the same MDP family: map, goals, slips and discount.
 
@@ -184,6 +234,7 @@ class WorldSpec:
     goals: tuple[tuple[int, int], ...]
     slip_prob: float
     gamma: float
+    rewards: Rewards = PAPER_REWARDS
 
 
 #: The dense ``P`` (S, A, S) is built on request only up to this many bytes (teaching maps);
@@ -213,6 +264,8 @@ class TabularModel:
         The goal index of each state, or -1 if it is not a goal.
     gamma : float
         Discount factor.
+    rewards : Rewards
+        The reward convention (default: the paper's).
     """
 
     next_states: np.ndarray
@@ -221,6 +274,7 @@ class TabularModel:
     goal_states: np.ndarray
     goal_of_state: np.ndarray
     gamma: float
+    rewards: Rewards = PAPER_REWARDS
 
     @property
     def n_states(self) -> int:
@@ -235,10 +289,12 @@ class TabularModel:
         return self.goal_states.shape[0]
 
     def reward(self, task: Any) -> np.ndarray:
-        """``r(s, a)`` of a task, shape (S, A): 1 for STAY on a desired goal, else 0."""
+        """``r(s, a)`` of a task, shape (S, A): ``rewards.desired`` for STAY on a desired goal,
+        ``rewards.undesired`` on another goal, ``rewards.step`` for every other transition
+        (in the paper's convention: 1, 0 and 0)."""
         bits = as_bits(task, self.n_goals)
-        r = np.zeros((self.n_states, self.n_actions))
-        r[self.goal_states[bits], STAY] = 1.0
+        r = np.full((self.n_states, self.n_actions), self.rewards.step)
+        r[self.goal_states, STAY] = np.where(bits, self.rewards.desired, self.rewards.undesired)
         return r
 
     @cached_property
@@ -335,6 +391,9 @@ class FourRooms(gym.Env):
     * ``goals`` — sequence of ``(row, col)`` free cells; default the 40 goals on the
       default map, and every free cell on any other map.
     * ``render_mode`` — ``None``, ``"ansi"`` (text) or ``"rgb_array"``.
+    * ``rewards`` — the reward convention, a :class:`Rewards`; default the paper's (above).
+      With ``Rewards(step < 0, ...)``, ``gamma = 1`` is allowed (the earlier paper's
+      stochastic-shortest-path setting; see :func:`authors_rewards`).
     """
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
@@ -348,6 +407,7 @@ class FourRooms(gym.Env):
         layout: str = FOUR_ROOMS,
         goals: Sequence[tuple[int, int]] | None = None,
         render_mode: str | None = None,
+        rewards: Rewards = PAPER_REWARDS,
     ):
         self._free = parse_layout(layout)
         self.layout = "\n".join("".join("." if f else "#" for f in row) for row in self._free)
@@ -362,7 +422,17 @@ class FourRooms(gym.Env):
         self.goals: tuple[tuple[int, int], ...] = self._check_goals(goals)
 
         self.slip_prob = _check_probability("slip_prob", slip_prob, open_low=False, open_high=False)
-        self.gamma = _check_probability("gamma", gamma, open_low=True, open_high=True)
+        if not isinstance(rewards, Rewards):
+            raise WorldError(f"rewards must be a boolrl.Rewards, got {type(rewards).__name__}")
+        self.rewards = rewards
+        # γ = 1 only where every optimal policy must end the episode: with a step penalty an
+        # endless walk is worth −∞, so optimal (and policy-iteration) policies terminate with
+        # probability 1, and slip_prob < 1 keeps a terminating policy available.
+        undiscounted = gamma == 1 and not isinstance(gamma, (bool, np.bool_))
+        if undiscounted and not (rewards.step < 0 and self.slip_prob < 1):
+            raise WorldError("gamma = 1 needs a negative step reward (rewards.step < 0) and slip_prob < 1, "
+                             "so that every optimal policy ends the episode")
+        self.gamma = 1.0 if undiscounted else _check_probability("gamma", gamma, open_low=True, open_high=True)
         if not _is_int(max_steps) or not 1 <= max_steps <= MAX_STEPS_LIMIT:
             raise WorldError(f"max_steps must be an integer in 1..{MAX_STEPS_LIMIT:,}, got {max_steps!r}")
         self.max_steps = int(max_steps)
@@ -407,7 +477,7 @@ class FourRooms(gym.Env):
     @property
     def spec_key(self) -> WorldSpec:
         """The MDP family this world belongs to (map, goals, slips, γ)."""
-        return WorldSpec(self.layout, self.goals, self.slip_prob, self.gamma)
+        return WorldSpec(self.layout, self.goals, self.slip_prob, self.gamma, self.rewards)
 
     @cached_property
     def model(self) -> TabularModel:
@@ -441,7 +511,7 @@ class FourRooms(gym.Env):
         terminal[goal_states, STAY] = True
         for arr in (next_states, probs, goal_states, goal_of_state, terminal):
             arr.setflags(write=False)
-        return TabularModel(next_states, probs, terminal, goal_states, goal_of_state, self.gamma)
+        return TabularModel(next_states, probs, terminal, goal_states, goal_of_state, self.gamma, self.rewards)
 
     @property
     def n_states(self) -> int:
@@ -507,12 +577,12 @@ class FourRooms(gym.Env):
             raise WorldError(f"action must be an integer in 0..{len(ACTIONS) - 1}, got {action!r}")
         action = int(action)
         cell = self.cells[self._state]
-        reward, terminated = 0.0, False
+        reward, terminated = self.rewards.step, False
         if action == STAY:
             g = self.model.goal_of_state[self._state]
             if g >= 0:
                 terminated = True
-                reward = 1.0 if self._reward_bits[g] else 0.0
+                reward = self.rewards.desired if self._reward_bits[g] else self.rewards.undesired
         else:
             direction = action
             if self.slip_prob > 0 and self.np_random.random() < self.slip_prob:
@@ -551,3 +621,38 @@ class FourRooms(gym.Env):
         rows = self._render_text().splitlines()
         img = np.array([[colours[ch] for ch in row] for row in rows], dtype=np.uint8)
         return np.kron(img, np.ones((cell_px, cell_px, 1), dtype=np.uint8))
+
+
+def diameter(env: "FourRooms") -> int:
+    """The longest shortest path (in moves) between two free cells of the world's map."""
+    succ = env.model.next_states  # deterministic moves give the graph when slip_prob = 0
+    if env.slip_prob > 0:
+        succ = FourRooms(layout=env.layout, goals=env.goals).model.next_states
+    neighbours = [sorted(set(succ[s, :, 0].tolist()) - {s}) for s in range(env.n_states)]
+    longest = 0
+    for start in range(env.n_states):
+        dist = {start: 0}
+        frontier = [start]
+        while frontier:
+            nxt = []
+            for s in frontier:
+                for t in neighbours[s]:
+                    if t not in dist:
+                        dist[t] = dist[s] + 1
+                        nxt.append(t)
+            frontier = nxt
+        if len(dist) < env.n_states:
+            raise WorldError("the map is not connected: some cells cannot reach others")
+        longest = max(longest, max(dist.values()))
+    return longest
+
+
+def authors_rewards(env: "FourRooms", *, step: float = -0.1, desired: float = 2.0) -> Rewards:
+    """The authors' stochastic-shortest-path convention for ``env``'s map.
+
+    A step penalty ``step``, ``desired`` at a desired goal, ``undesired`` = ``step`` (r_MIN),
+    and the wrong-goal penalty N = (r_MIN − r_MAX)·D of the earlier Boolean task algebra
+    paper, with D the map's :func:`diameter` (−46.2 on the Four Rooms map with the defaults).
+    Use it with ``gamma=1``.
+    """
+    return Rewards(step=step, desired=desired, undesired=step, wrong_goal=(step - desired) * diameter(env))

@@ -1,0 +1,114 @@
+"""The two reward conventions side by side: the paper's and the authors' (SSP) one.
+
+The paper: 1 at a desired goal, 0 elsewhere, γ < 1, wrong goals pay 0 in the extended
+reward. The earlier Boolean task algebra paper and the authors' code: a step penalty,
+r_MAX = 2, γ = 1, and a wrong-goal penalty N. Theorem 3 must hold exactly in both when
+the world is deterministic.
+"""
+
+import numpy as np
+import pytest
+
+from boolrl import FourRooms, Task, WorldError, base_tasks, compose, evaluate, solve_evf, solve_q, sop
+from boolrl.planning import extended_reward
+from boolrl.world import PAPER_REWARDS, Rewards, authors_rewards, diameter
+
+FOUR_ROOMS = FourRooms()
+SSP = authors_rewards(FOUR_ROOMS)
+
+
+def _world(convention: str, slip: float = 0.0) -> FourRooms:
+    if convention == "paper":
+        return FourRooms(slip_prob=slip)
+    return FourRooms(slip_prob=slip, gamma=1.0, rewards=SSP)
+
+
+def test_the_authors_convention_on_four_rooms():
+    assert diameter(FOUR_ROOMS) == 20  # corner to opposite corner through two hallways
+    assert SSP == Rewards(step=-0.1, desired=2.0, undesired=-0.1, wrong_goal=(-0.1 - 2.0) * 20)
+
+
+@pytest.mark.parametrize("convention", ["paper", "ssp"])
+def test_theorem_3_is_exact_in_a_deterministic_world_under_both_conventions(convention):
+    env = _world(convention)
+    bases = {f"M{i}": solve_evf(env, t) for i, t in enumerate(base_tasks(env.n_goals))}
+    learned = {name: Task(evf_task) for name, evf_task in zip(bases, base_tasks(env.n_goals))}
+    rng = np.random.default_rng(11)
+    for _ in range(8):
+        target = Task(rng.random(env.n_goals) < 0.5)
+        expr = sop(target, learned)
+        assert expr is not None
+        composed = compose(expr, bases)
+        exact = solve_evf(env, target)
+        assert np.abs(composed.values - exact.values).max() < 1e-9
+        # and the composed greedy policy is optimal: its exact return is V*
+        v_star = solve_q(env, target).max(axis=1)
+        assert np.abs(evaluate(env, target, composed.policy()) - v_star).max() < 1e-9
+
+
+def test_negation_and_the_bounds_under_the_ssp_convention():
+    env = _world("ssp")
+    t = Task.from_goals(env.goals, [(1, 1), (3, 9), (11, 11)])
+    evf = solve_evf(env, t)
+    assert np.abs((~evf).values - solve_evf(env, ~t).values).max() < 1e-9
+    assert evf.lower.min() == pytest.approx(SSP.wrong_goal)  # Q̄_MIN is not 0 here
+    assert (evf.upper >= evf.values - 1e-12).all() and (evf.lower <= evf.values + 1e-12).all()
+
+
+@pytest.mark.parametrize("slip", [0.0, 0.2])
+def test_the_ssp_planner_agrees_with_independent_value_iteration(slip):
+    env = _world("ssp", slip)
+    t = Task.from_goals(env.goals, [(1, 11), (9, 3)])
+    m = env.model
+    P = m.P
+    rbar = extended_reward(m, t)  # (S, G, A)
+    Q = np.zeros_like(rbar)
+    for _ in range(20000):  # undiscounted: values converge because every step costs 0.1
+        V = Q.max(axis=2)  # (S, G)
+        nxt = np.einsum("sat,tg->sga", P, V)
+        Q_new = rbar + (~m.terminal)[:, None, :] * nxt
+        if np.abs(Q_new - Q).max() < 1e-13:
+            break
+        Q = Q_new
+    assert np.abs(solve_evf(env, t).values - Q_new).max() < 1e-9
+
+
+def test_rewards_the_simulator_pays_under_each_convention():
+    for env, step, desired, undesired in ((_world("paper"), 0.0, 1.0, 0.0), (_world("ssp"), -0.1, 2.0, -0.1)):
+        env.task = Task.from_goals(env.goals, [(1, 1)])
+        env.reset(options={"start": (1, 2)})
+        assert env.step(3)[1] == step  # LEFT to (1, 1)
+        assert env.step(4)[1:3] == (desired, True)
+        env.reset(options={"start": (11, 11)})
+        assert env.step(4)[1:3] == (undesired, True)
+
+
+def test_gamma_one_needs_a_step_penalty():
+    with pytest.raises(WorldError, match="gamma = 1"):
+        FourRooms(gamma=1.0)
+    with pytest.raises(WorldError, match="gamma = 1"):
+        FourRooms(gamma=1.0, slip_prob=1.0, rewards=SSP)
+    with pytest.raises(WorldError, match="desired"):
+        Rewards(desired=0.0, undesired=0.0)
+    with pytest.raises(WorldError, match="wrong_goal"):
+        Rewards(wrong_goal=0.5)
+    with pytest.raises(WorldError, match="finite"):
+        Rewards(step=float("nan"))
+    assert FourRooms().rewards == PAPER_REWARDS
+
+
+def test_a_policy_that_never_ends_is_worth_minus_infinity_under_gamma_one():
+    env = _world("ssp", 0.1)
+    t = Task.from_goals(env.goals, [(1, 1)])
+    up = np.zeros(env.n_states, dtype=int)  # UP forever: never STAYs, never ends
+    assert np.isneginf(evaluate(env, t, up)).all()
+    pol = solve_q(env, t).argmax(axis=1)
+    s = env.state_of((5, 5))
+    pol[s] = 0  # one state walks UP into... (4, 5), which then heads home: still ends
+    assert np.isfinite(evaluate(env, t, pol)).all()
+
+
+def test_the_two_conventions_are_different_worlds_for_the_algebra():
+    a, b = solve_evf(_world("paper"), Task.full(40)), solve_evf(_world("ssp"), Task.full(40))
+    with pytest.raises(ValueError, match="different worlds"):
+        a | b
