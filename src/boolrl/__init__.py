@@ -7,7 +7,9 @@ the Boolean algebras of tasks and extended value functions, and the lifelong age
 
 import gymnasium as _gym
 
+from .algebra import compose
 from .evf import EVF, EVFError
+from .expr import LogicError, ParseError, parse, to_latex, to_text
 from .learning import (
     Budget,
     GOQLResult,
@@ -22,20 +24,9 @@ from .learning import (
     q_learning_reference,
     run_seeds,
 )
-from .logic import (
-    BooleanTable,
-    LogicError,
-    ParseError,
-    Solvability,
-    compose,
-    library_evfs,
-    parse,
-    solvable,
-    sop,
-    table1,
-    to_latex,
-    to_text,
-)
+from .logic import Solvability, library_evfs, solvable
+from .minimise import Product, signatures, sop, sum_of_products
+from .paper import BooleanTable, table1
 from .planning import PlanningError, evaluate, extended_reward, solve_evf, solve_q
 from .tasks import Task, TaskError, base_tasks, table1_base_tasks
 from .world import (
@@ -82,6 +73,7 @@ __all__ = [
     "solve_q", "solve_evf", "evaluate", "extended_reward", "PlanningError",
     "goql", "q_learning", "maxq_init", "goql_reference", "q_learning_reference", "run_seeds",
     "UntilClose", "Budget", "UntilGreedyOptimal", "GOQLResult", "QResult", "LearningError",
-    "parse", "compose", "sop", "solvable", "Solvability", "library_evfs", "to_text", "to_latex",
+    "parse", "compose", "sop", "sum_of_products", "signatures", "Product",
+    "solvable", "Solvability", "library_evfs", "to_text", "to_latex",
     "table1", "BooleanTable", "ParseError", "LogicError",
 ]

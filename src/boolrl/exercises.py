@@ -680,7 +680,8 @@ def check_wrong_goals(answer: Any, expression: str, learned: Mapping[str, Task],
     learned : mapping of name → Task
     env : FourRooms, optional
     """
-    from .logic import compose, library_evfs  # lazy: see the note above chapter 4
+    from .algebra import compose  # lazy: see the note above chapter 4
+    from .logic import library_evfs
 
     name = "check_wrong_goals"
     env = _world(env)
@@ -721,7 +722,7 @@ def check_two_goal_product(answer: Any, env: FourRooms | None = None) -> Verdict
     """
     from sympy.logic.boolalg import And, Or
 
-    from .logic import sop  # lazy: see the note above chapter 4
+    from .minimise import sop  # lazy: see the note above chapter 4
 
     name = "check_two_goal_product"
     env = _world(env)
@@ -759,7 +760,8 @@ def check_expression(answer: Any, target: Task, learned: Mapping[str, Task],
     The text is parsed by :func:`boolrl.parse` (never evaluated as Python), evaluated over
     the ``learned`` tasks with Theorem 1's ``~ & |`` and compared with ``target`` goal by goal.
     """
-    from .logic import ParseError, compose, parse  # lazy: see the note above chapter 4
+    from .algebra import compose  # lazy: see the note above chapter 4
+    from .expr import ParseError, parse
 
     name = "check_expression"
     env = _world(env)

@@ -27,9 +27,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from .algebra import compose_products
 from .evf import EVF
 from .learning import UntilClose, UntilGreedyOptimal, goql, maxq_init, q_learning, sample_next, successor_table
-from .logic import compose_products, library_evfs, products_text, solvable
+from .logic import library_evfs, solvable
+from .minimise import products_text
 from .planning import evaluate, solve_evf, solve_q
 from .tasks import Task, base_tasks
 from .world import FourRooms, WorldSpec

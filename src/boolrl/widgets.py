@@ -35,8 +35,11 @@ import ipywidgets as W
 import numpy as np
 import sympy
 
+from .algebra import compose
 from .evf import EVF
-from .logic import ParseError, compose, library_evfs, parse, solvable, sop, to_latex, to_text
+from .expr import ParseError, parse, to_latex, to_text
+from .logic import library_evfs, solvable
+from .minimise import sop
 from .planning import evaluate, solve_evf, solve_q
 from .plotting import PALETTE, ValueMap, returns_vs_slip, task_of, to_png
 from .tasks import Task, as_bits, base_tasks
