@@ -18,6 +18,8 @@ from boolrl import (
     EVF,
     EVFError,
     FourRooms,
+    LogicError,
+    ParseError,
     Task,
     TaskError,
     base_tasks,
@@ -29,6 +31,7 @@ from boolrl import (
     sop,
     table1_base_tasks,
 )
+from boolrl.expr import MAX_DEPTH, expr_depth
 
 NAMES = "abcdef"
 EXACT = 1e-12
@@ -169,6 +172,58 @@ def test_evf_negation_uses_exact_bounds_and_errors(pool):
         a & Task.full(40)
     with pytest.raises(EVFError, match="compare"):
         a.allclose(np.zeros(a.shape))
+
+
+# --- compose -----------------------------------------------------------------------------------
+
+def test_compose_tasks_and_constants():
+    a, b = sympy.symbols("a b")
+    assert compose("a | b", BASE_TASKS) == BASE_TASKS["a"] | BASE_TASKS["b"]
+    assert compose(Or(a, Not(b)), BASE_TASKS) == BASE_TASKS["a"] | ~BASE_TASKS["b"]
+    assert compose("true", BASE_TASKS) == Task.full(40) and compose("false", BASE_TASKS) == Task.empty(40)
+    assert compose(True, BASE_TASKS) == Task.full(40)
+    assert compose(sympy.Implies(a, b), BASE_TASKS) == ~BASE_TASKS["a"] | BASE_TASKS["b"]
+    assert compose(sympy.Xor(a, b), BASE_TASKS) == (BASE_TASKS["a"] & ~BASE_TASKS["b"]) | (~BASE_TASKS["a"] & BASE_TASKS["b"])
+
+
+def test_compose_errors():
+    with pytest.raises(LogicError, match="unknown task names x, y"):
+        compose("a & x | y", BASE_TASKS)
+    with pytest.raises(LogicError, match="unknown task name z"):
+        compose("z", {})
+    with pytest.raises(LogicError, match="needs at least one operand"):
+        compose("true", {})
+    with pytest.raises(LogicError, match="mapping"):
+        compose("a", [BASE_TASKS["a"]])  # type: ignore[arg-type]
+    with pytest.raises(LogicError, match="EVFs or Tasks, got ndarray"):
+        compose("a", {"a": np.ones(40, dtype=bool)})
+    env = FourRooms(goals=[(1, 1), (1, 11)])
+    e = solve_evf(env, Task([1, 0]))
+    with pytest.raises(LogicError, match="mix EVFs and Tasks"):
+        compose("a | b", {"a": e, "b": Task([0, 1])})
+    bare = {"a": EVF(e.values, e.spec)}
+    assert compose("a | a", bare).upper is None  # no bounds needed for | and &
+    with pytest.raises(EVFError, match="bounds"):
+        compose("~a", bare)
+    with pytest.raises(EVFError, match="bounds"):
+        compose("true", bare)
+    with pytest.raises(ParseError):
+        compose("a &", BASE_TASKS)
+
+
+def test_compose_refuses_a_deep_sympy_tree_instead_of_overflowing_the_stack():
+    deep = sympy.Symbol("a")
+    for i in range(3000):  # Implies does not simplify: a tree about 3000 deep
+        deep = sympy.Implies(deep, sympy.Symbol("b" if i % 2 else "a"))
+    with pytest.raises(LogicError, match=f"nested deeper than {MAX_DEPTH} levels"):
+        compose(deep, BASE_TASKS)
+    with pytest.raises(LogicError, match=f"nested deeper than {MAX_DEPTH} levels"):
+        compose(deep, base_evfs(0.0))
+    limit = sympy.Symbol("a")
+    while expr_depth(limit) < MAX_DEPTH:  # the limit itself composes, as the bit operations say
+        limit = Or(And(limit, sympy.Symbol("b")), sympy.Symbol("c"))
+    bits = {n: t.bits for n, t in BASE_TASKS.items()}
+    assert compose(limit, BASE_TASKS) == Task(np_eval(limit, bits, 40))
 
 
 # --- Theorem 3: the homomorphism -----------------------------------------------------------

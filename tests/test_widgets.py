@@ -91,7 +91,7 @@ def test_toggle_changes_task_expression_and_picture(env, toggler, library):
     assert toggler.solvability.ok and toggler.error == ""
     assert toggler.expression is not None and toggler.expression != before_expr
     # the expression denotes the target over the base tasks
-    assert boolrl.logic.compose(toggler.expression, library.tasks) == toggler.task
+    assert boolrl.compose(toggler.expression, library.tasks) == toggler.task
     assert toggler.image_bytes != before_png and toggler.view.image.value == toggler.image_bytes
     _assert_exact(env, toggler.composed, toggler.task, toggler.view)
     assert "boolrl-expression" in _classes(toggler.expression_html) and "$$" in toggler.expression_html.value
