@@ -27,7 +27,7 @@ from sympy.logic import SOPform
 from sympy.logic.boolalg import And, Or
 
 from boolrl import FourRooms, Task, base_tasks, compose, evaluate, solve_evf, solve_q, sop
-from boolrl.logic import EXACT_LIMIT, signatures
+from boolrl.minimise import EXACT_LIMIT, signatures
 
 
 def size(e) -> tuple[int, int]:
