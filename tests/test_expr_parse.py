@@ -1,4 +1,4 @@
-"""The expression language's parser and its one name rule (boolrl.expr.parse)."""
+"""The expression language's parser and its one name rule (boolrl.expr.parser)."""
 
 import builtins
 import importlib
@@ -200,7 +200,7 @@ def test_invalid_names_are_refused_by_both(name):
 
 # --- no evaluator anywhere ---------------------------------------------------------------------
 
-@pytest.mark.parametrize("module", ["boolrl.expr.parse", "boolrl.expr.format", "boolrl.algebra",
+@pytest.mark.parametrize("module", ["boolrl.expr.parser", "boolrl.expr.format", "boolrl.algebra",
                                     "boolrl.minimise", "boolrl.paper", "boolrl.logic"])
 def test_logic_modules_never_call_an_evaluator(module):
     """A static check to go with the traps above: the modules name none of them."""

@@ -1,11 +1,13 @@
-"""The expression language over task names: parsing (:mod:`.parse`) and printing (:mod:`.format`).
+"""The expression language over task names: parsing (:mod:`.parser`) and printing (:mod:`.format`).
 
 Everything that names a skill uses this package's one name rule, :func:`is_valid_name` /
-:func:`check_name`.
+:func:`check_name`. (The parser's module is ``parser``, not ``parse``, so that the function
+:func:`parse` exported here does not hide the module of the same name.)
 """
 
+from . import format, parser
 from .format import to_latex, to_text
-from .parse import (
+from .parser import (
     MAX_DEPTH,
     MAX_TEXT_LENGTH,
     LogicError,
@@ -17,16 +19,4 @@ from .parse import (
     parse,
 )
 
-__all__ = [
-    "LogicError",
-    "ParseError",
-    "parse",
-    "as_expr",
-    "expr_depth",
-    "is_valid_name",
-    "check_name",
-    "to_text",
-    "to_latex",
-    "MAX_TEXT_LENGTH",
-    "MAX_DEPTH",
-]
+__all__ = parser.__all__ + format.__all__

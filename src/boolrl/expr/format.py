@@ -5,7 +5,7 @@ from __future__ import annotations
 import sympy
 from sympy.logic.boolalg import And, Boolean, Not, Or
 
-from .parse import LogicError, as_expr, check_name
+from .parser import LogicError, as_expr, check_name
 
 __all__ = ["to_text", "to_latex"]
 
