@@ -112,3 +112,31 @@ def test_the_two_conventions_are_different_worlds_for_the_algebra():
     a, b = solve_evf(_world("paper"), Task.full(40)), solve_evf(_world("ssp"), Task.full(40))
     with pytest.raises(ValueError, match="different worlds"):
         a | b
+
+
+def test_without_slips_the_conventions_agree_everywhere():
+    from boolrl.conventions import compare_conventions
+
+    env = FourRooms()
+    for cells in ([(1, 1)], [(3, 9), (11, 1)], [(6, 2), (10, 6), (1, 11)]):
+        gap = compare_conventions(env, Task.from_goals(env.goals, cells))
+        assert not gap.disagree.any()
+        assert gap.lost_paper.max() < 1e-12 and gap.lost_ssp.max() < 1e-12
+
+
+def test_with_slips_they_disagree_and_a_policy_loses_return_under_the_other():
+    from boolrl import STAY
+    from boolrl.conventions import compare_conventions
+
+    env = FourRooms(slip_prob=0.1)
+    task = Task.from_goals(env.goals, [(1, 1)])
+    gap = compare_conventions(env, task)
+    far = env.state_of((11, 11))  # an undesired goal 20 moves from the desired one
+    assert gap.disagree[far]
+    # SSP: quitting there pays r_MIN = -0.1, more than the expected 2 - 0.1·E[τ] of the walk;
+    # the paper: quitting pays 0, the walk γ^τ > 0. Each optimal policy loses under the other.
+    ssp = FourRooms(slip_prob=0.1, gamma=1.0, rewards=SSP)
+    assert solve_q(ssp, task)[far].argmax() == STAY and solve_q(env, task)[far].argmax() != STAY
+    assert gap.lost_paper[far] > 0.1 and gap.lost_ssp[far] > 0.1
+    assert (gap.lost_paper >= 0).all() and (gap.lost_ssp >= 0).all()
+    # (a state where both agree can still lose: its walk may pass through a disagreeing one)

@@ -1,0 +1,74 @@
+"""The paper's reward convention against the authors' one: where optimal actions differ.
+
+The paper pays 1 at a desired goal and discounts (γ = 0.95); the earlier Boolean task
+algebra paper and the authors' code pay a step penalty, 2 at a desired goal and do not
+discount (γ = 1; :func:`boolrl.world.authors_rewards`). In a deterministic world both
+rank actions by the distance to the nearest desired goal, so they agree. With slips the
+time to a goal is random, and the two weigh it differently: discounting values
+``E[γ^τ]`` (convex in τ: it prefers a gamble on a short walk), a step penalty values
+``−0.1·E[τ]`` (linear: only the mean counts). Where two routes trade mean against
+spread, the optimal actions differ, and a policy optimal under one convention loses
+return under the other. :func:`compare_conventions` measures where and how much.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .planning import evaluate, solve_q
+from .tasks import Task
+from .world import FourRooms, authors_rewards, check_world
+
+__all__ = ["ConventionGap", "compare_conventions", "optimal_actions"]
+
+#: Actions within this of the best are all optimal (ties are real: e.g. two equal routes).
+TIE_TOL = 1e-9
+
+
+def optimal_actions(q: np.ndarray, tol: float = TIE_TOL) -> np.ndarray:
+    """Bool (S, A): the actions within ``tol`` of the best in each state."""
+    return q >= q.max(axis=1, keepdims=True) - tol
+
+
+@dataclass(frozen=True)
+class ConventionGap:
+    """One task compared under both conventions (values in each convention's own units).
+
+    Attributes
+    ----------
+    task : Task
+    disagree : ndarray of bool, shape (S,)
+        States where no action is optimal under both conventions.
+    lost_paper : ndarray, shape (S,)
+        ``V*_paper − V^{π_ssp}_paper``: what the SSP-optimal greedy policy loses when it is
+        scored by the paper's convention (≥ 0).
+    lost_ssp : ndarray, shape (S,)
+        ``V*_ssp − V^{π_paper}_ssp``: what the paper-optimal policy loses under the SSP one
+        (``inf`` where it never ends the episode).
+    v_paper, v_ssp : ndarray, shape (S,)
+        The optimal values under each convention (for scale).
+    """
+
+    task: Task
+    disagree: np.ndarray
+    lost_paper: np.ndarray
+    lost_ssp: np.ndarray
+    v_paper: np.ndarray
+    v_ssp: np.ndarray
+
+
+def compare_conventions(env: FourRooms, task: Task) -> ConventionGap:
+    """Solve ``task`` exactly under the paper's convention (``env`` as given) and under the
+    authors' (same map, goals and slips; γ = 1), and cross-evaluate the optimal policies."""
+    paper = check_world(env)
+    ssp = FourRooms(layout=paper.layout, goals=paper.goals, slip_prob=paper.slip_prob, gamma=1.0,
+                    rewards=authors_rewards(paper))
+    q_paper, q_ssp = solve_q(paper, task), solve_q(ssp, task)
+    best_paper, best_ssp = optimal_actions(q_paper), optimal_actions(q_ssp)
+    disagree = ~(best_paper & best_ssp).any(axis=1)
+    v_paper, v_ssp = q_paper.max(axis=1), q_ssp.max(axis=1)
+    lost_paper = v_paper - evaluate(paper, task, q_ssp.argmax(axis=1))
+    lost_ssp = v_ssp - evaluate(ssp, task, q_paper.argmax(axis=1))
+    return ConventionGap(task, disagree, np.maximum(lost_paper, 0.0), np.maximum(lost_ssp, 0.0), v_paper, v_ssp)
