@@ -25,7 +25,9 @@ def _world(convention: str, slip: float = 0.0) -> FourRooms:
 
 def test_the_authors_convention_on_four_rooms():
     assert diameter(FOUR_ROOMS) == 20  # corner to opposite corner through two hallways
-    assert SSP == Rewards(step=-0.1, desired=2.0, undesired=-0.1, wrong_goal=(-0.1 - 2.0) * 20)
+    # the authors' code takes D = rows + columns - 4 = 22, so N = -46.2
+    assert SSP == Rewards(step=-0.1, desired=2.0, undesired=-0.1, wrong_goal=(-0.1 - 2.0) * 22)
+    assert authors_rewards(FOUR_ROOMS, exact_diameter=True).wrong_goal == pytest.approx(-42.0)
 
 
 @pytest.mark.parametrize("convention", ["paper", "ssp"])

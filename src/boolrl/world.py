@@ -647,12 +647,17 @@ def diameter(env: "FourRooms") -> int:
     return longest
 
 
-def authors_rewards(env: "FourRooms", *, step: float = -0.1, desired: float = 2.0) -> Rewards:
+def authors_rewards(env: "FourRooms", *, step: float = -0.1, desired: float = 2.0,
+                    exact_diameter: bool = False) -> Rewards:
     """The authors' stochastic-shortest-path convention for ``env``'s map.
 
     A step penalty ``step``, ``desired`` at a desired goal, ``undesired`` = ``step`` (r_MIN),
     and the wrong-goal penalty N = (r_MIN − r_MAX)·D of the earlier Boolean task algebra
-    paper, with D the map's :func:`diameter` (−46.2 on the Four Rooms map with the defaults).
+    paper. The authors' code takes D = rows + columns − 4 of the map (22 on Four Rooms, so
+    N = −46.2); ``exact_diameter=True`` uses the longest shortest path instead
+    (:func:`diameter`: 20, N = −42). Any N at or below either makes wrong goals unattractive.
     Use it with ``gamma=1``.
     """
-    return Rewards(step=step, desired=desired, undesired=step, wrong_goal=(step - desired) * diameter(env))
+    rows, cols = env.layout.count("\n") + 1, len(env.layout.split("\n")[0])
+    D = diameter(env) if exact_diameter else rows + cols - 4
+    return Rewards(step=step, desired=desired, undesired=step, wrong_goal=(step - desired) * D)
