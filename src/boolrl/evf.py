@@ -14,11 +14,13 @@ The standard ``Q`` of the task is recovered as ``max_g Q̄(s, g, a)`` (:meth:`EV
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 
-from .world import WorldSpec
+from .tasks import Task
+from .world import STAY, WorldSpec, parse_layout
 
 __all__ = ["EVF", "EVFError"]
 
@@ -39,6 +41,22 @@ def _frozen(a: np.ndarray | None, shape: tuple[int, ...], what: str) -> np.ndarr
         arr = arr.copy()
     arr.setflags(write=False)
     return arr
+
+
+@lru_cache(maxsize=16)
+def _goal_states(spec: WorldSpec) -> np.ndarray:
+    """The state index of each goal, shape (G,), from the spec alone.
+
+    A world numbers its states as :class:`~boolrl.world.FourRooms` does: the free cells
+    of the map row by row (``env.cells``); this is ``env.model.goal_states`` without
+    building the world's transition model.
+    """
+    free = parse_layout(spec.layout)
+    flat = np.flatnonzero(free.ravel())  # flat index of each state's cell, in state order
+    w = free.shape[1]
+    states = np.searchsorted(flat, [r * w + c for r, c in spec.goals])
+    states.setflags(write=False)
+    return states
 
 
 class EVF:
@@ -98,6 +116,24 @@ class EVF:
     def policy(self) -> np.ndarray:
         """Greedy actions ``argmax_a max_g Q̄(s, g, a)``, shape (S,); ties go to the lowest action."""
         return self.q().argmax(axis=1)
+
+    def task(self) -> Task:
+        """The task this EVF solves, read off the EVF itself.
+
+        Choosing STAY on goal ``g`` while aiming at ``g`` ends the episode at once and
+        pays the task's reward there, so ``Q̄(g, g, STAY) = r(g)``: ``r_MAX = 1`` where
+        the task desires ``g`` and ``r_MIN = 0`` where it does not. The Boolean operators
+        keep this (``~``, ``|``, ``&`` act on these entries as on rewards), so a composed
+        EVF names the composed task. A learned EVF is within its stopping tolerance of
+        these values, hence the threshold at ``r_MAX / 2``.
+
+        Returns
+        -------
+        Task
+            Goal ``g`` (in the world's goal order) is desired when ``Q̄(g, g, STAY) > 1/2``.
+        """
+        g = np.arange(self.shape[1])
+        return Task(self.values[_goal_states(self.spec), g, STAY] > 0.5)
 
     # algebra (Theorem 2) ------------------------------------------------------------
     def _check(self, other: Any) -> "EVF":
