@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from matplotlib.colors import to_hex
 from matplotlib.container import ErrorbarContainer
 from matplotlib.figure import Figure
 
@@ -164,7 +165,7 @@ def test_figure3_error_bars_are_mean_and_std(tmp_path):
             np.testing.assert_allclose(line.get_ydata(), a.mean(axis=0))
             segs = bars.get_segments()
             np.testing.assert_allclose([s[1, 1] - s[0, 1] for s in segs], 2 * a.std(axis=0))
-            np.testing.assert_allclose([s[0, 0] for s in segs], np.arange(1, 13))
+            np.testing.assert_allclose([s[0, 0] for s in segs], np.arange(12))  # task 0 first
     _save(tmp_path, "figure3", fig)
     with pytest.raises(P.PlottingError, match="runs, tasks"):
         P.figure3({"x": np.zeros((2, 3, 4))})
@@ -172,7 +173,11 @@ def test_figure3_error_bars_are_mean_and_std(tmp_path):
 
 def test_returns_vs_slip(tmp_path):
     ax = P.returns_vs_slip([0, 0.1, 0.2], [0.8, 0.7, 0.6], [0.8, 0.69, 0.57])
+    np.testing.assert_allclose(ax.lines[0].get_ydata(), [0.8, 0.7, 0.6])
     np.testing.assert_allclose(ax.lines[1].get_ydata(), [0.8, 0.69, 0.57])
+    # the gap panel draws optimal − composed
+    np.testing.assert_allclose(ax.gap_ax.lines[0].get_ydata(), [0.0, 0.01, 0.03], atol=1e-12)
+    np.testing.assert_allclose(ax.gap_ax.lines[0].get_xdata(), [0, 0.1, 0.2])
     _save(tmp_path, "slip", ax.figure)
     with pytest.raises(P.PlottingError, match="same length"):
         P.returns_vs_slip([0, 0.1], [1], [1])
@@ -190,3 +195,163 @@ def test_importing_boolrl_does_not_import_pyplot():
     code = "import sys, boolrl; assert 'matplotlib.pyplot' not in sys.modules and 'ipywidgets' not in sys.modules; " \
            "import boolrl.plotting; assert 'matplotlib.pyplot' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+# ----------------------------------------------------------------------------- EVF.task
+def test_evf_task_is_the_task_solved(env, base):
+    """EVF.task() reads Q̄(g, g, STAY) = r(g) off the EVF: base, composed and another map."""
+    a, b, f = (boolrl.base_tasks(40)[i] for i in (0, 1, 5))
+    for evf, task in ((base["A"], a), (base["A"] & ~base["B"], a & ~b), (base["A"] | base["F"], a | f),
+                      (~base["B"], ~b)):
+        assert evf.task() == task
+        assert np.array_equal(P.task_of(env, evf), task.bits)  # the alias widgets still import
+    small = boolrl.FourRooms(layout="....\n.#..\n....", goals=[(2, 3), (0, 0), (1, 2)])
+    task = boolrl.Task([1, 0, 1])
+    assert boolrl.solve_evf(small, task).task() == task
+    assert np.array_equal(boolrl.evf._goal_states(small.spec_key), small.model.goal_states)
+
+
+# ----------------------------------------------------------------------------- readability
+SERIES = ("D_best", "D_sampled", "D_worst", "MaxQInit", "MaxQInit on D_worst")
+
+
+def _line_of(handle):
+    """The Line2D that draws a legend entry's series (an errorbar's mean line)."""
+    return handle.lines[0] if isinstance(handle, ErrorbarContainer) else handle
+
+
+def _legend_styles(legend, source_ax):
+    """(colour, linestyle, marker) of each legend entry, looked up on the axes that drew it."""
+    handles, labels = source_ax.get_legend_handles_labels()
+    by_label = dict(zip(labels, handles))
+    texts = [t.get_text() for t in legend.get_texts()]
+    assert sorted(texts) == sorted(labels)  # every series is in the legend, once
+    lines = [_line_of(by_label[t]) for t in texts]
+    # get_linestyle() reports every custom dash pattern as "--"; the pattern itself tells them apart
+    return [(to_hex(ln.get_color()), str(ln._unscaled_dash_pattern), ln.get_marker()) for ln in lines]
+
+
+def _assert_readable_legend(fig, legend, source_ax):
+    """Pairwise distinct colour, line style and marker; the legend off every data area (Agg)."""
+    styles = _legend_styles(legend, source_ax)
+    for k in range(3):  # each of colour, line style, marker is distinct on its own
+        assert len({s[k] for s in styles}) == len(styles), styles
+    P.to_png(fig, dpi=80)
+    renderer = fig.canvas.get_renderer()
+    box = legend.get_window_extent(renderer)
+    for ax in fig.axes:
+        if ax.lines or ax.containers:
+            assert not box.overlaps(ax.get_window_extent(renderer)), "the legend covers a data area"
+
+
+def _visible_ticks(ax):
+    lo, hi = sorted(ax.get_xlim())
+    return [t for t in ax.get_xticks() if lo <= t <= hi]
+
+
+def _series_data(n=5, tasks=12, seed=4):
+    rng = np.random.default_rng(seed)
+    return {name: rng.integers(0, 5000, size=(3, tasks)) for name in SERIES[:n]}
+
+
+def test_figure3_legend_colours_and_axes():
+    series = _series_data()
+    fig = P.figure3(series, log=True)
+    (legend,) = fig.legends  # one legend for both panels, below them
+    _assert_readable_legend(fig, legend, fig.axes[0])
+    assert [t.get_text() for t in legend.get_texts()] == [P.series_label(n) for n in SERIES]
+    for ax in fig.axes[:2]:
+        assert ax.get_legend() is None
+        assert ax.get_ylim()[0] == 0  # samples and cumulative samples start at 0
+        assert _visible_ticks(ax)[0] == 0  # tasks numbered from 0, as in the text
+        xs = [c.lines[0].get_xdata()[0] for c in ax.containers]
+        assert xs == [0] * len(series)
+
+
+@pytest.mark.parametrize("draw", [P.samples_per_task, P.cumulative_samples])
+@pytest.mark.parametrize("names", [SERIES[:4], ("from scratch", "few-shot"), ("a", "b", "c", "d", "e", "f", "g", "h")])
+def test_sample_plots_legend_beside_and_from_zero(draw, names):
+    rng = np.random.default_rng(1)
+    ax = draw({n: rng.integers(1, 900, size=(2, 30)) for n in names})
+    _assert_readable_legend(ax.figure, ax.get_legend(), ax)
+    assert ax.get_ylim()[0] == 0 and _visible_ticks(ax)[0] == 0
+
+
+def test_returns_vs_slip_axes_start_at_zero_or_say_so():
+    slips, opt, comp = [0, 0.25, 0.5], [0.93, 0.89, 0.84], [0.93, 0.887, 0.833]
+    ax = P.returns_vs_slip(slips, opt, comp)
+    assert ax.get_ylim()[0] == 0 and ax.gap_ax.get_ylim()[0] == 0
+    assert ax.gap_ax.get_ylim()[1] > max(np.subtract(opt, comp))  # the whole gap is in view
+    (legend,) = ax.figure.legends
+    _assert_readable_legend(ax.figure, legend, ax)
+    zoomed = P.returns_vs_slip(slips, opt, comp, zoom=True)
+    assert zoomed.get_ylim()[0] > 0.5 and "does not start at 0" in zoomed.get_ylabel()
+    assert zoomed.gap_ax.get_ylim()[0] == 0
+    # drawn into a given Axes (the slip slider): one panel, legend beside it
+    from matplotlib.figure import Figure as MplFigure
+
+    own = MplFigure(layout="constrained").add_subplot()
+    one = P.returns_vs_slip(slips, opt, comp, ax=own)
+    assert one is own and one.gap_ax is None and len(own.figure.axes) == 1
+    _assert_readable_legend(own.figure, own.get_legend(), own)
+
+
+def test_figure2_boxes_are_told_apart_and_axis_says_it_is_zoomed():
+    rng = np.random.default_rng(3)
+    ax = P.figure2(rng.uniform(0.6, 0.8, 20), rng.uniform(0.6, 0.8, 20))
+    boxes = ax.boxes["boxes"]
+    assert to_hex(boxes[0].get_facecolor()) != to_hex(boxes[1].get_facecolor())
+    assert boxes[0].get_hatch() != boxes[1].get_hatch()
+    assert ax.get_ylim()[0] > 0 and "does not start at 0" in ax.get_ylabel()
+
+
+def test_series_styles_and_labels():
+    styles = P.series_styles(SERIES)
+    for k in ("colour", "linestyle", "marker"):
+        assert len({getattr(s, k) for s in styles.values()}) == len(SERIES)
+    assert styles["D_worst"] == P.SERIES_STYLES["D_worst"]  # the book's series keep their style
+    # a fixed style already taken in this figure is not reused
+    mixed = P.series_styles(["optimal", "D_sampled"])  # both are blue by default
+    assert mixed["optimal"].colour != mixed["D_sampled"].colour
+    with pytest.raises(P.PlottingError, match="at most 8"):
+        P.series_styles([str(i) for i in range(9)])
+    with pytest.raises(P.PlottingError, match="distinct"):
+        P.series_styles(["a", "a"])
+    assert P.series_label("D_best") == r"$\mathcal{D}_{best}$"
+    assert P.series_label("MaxQInit on D_worst") == r"MaxQInit on $\mathcal{D}_{worst}$"
+    assert P.series_label("few-shot") == "few-shot"
+
+
+def _colorbars(fig):
+    return [ax for ax in fig.axes if getattr(ax, "_colorbar", None) is not None]
+
+
+def test_value_maps_have_colour_bars(env, base):
+    vm = P.plot_value_map(env, base["A"])
+    assert _colorbars(vm.figure) == [vm.colorbar.ax]
+    assert vm.colorbar.mappable is vm.image and vm.colorbar.vmin == 0 and vm.colorbar.vmax == 1
+    # panels drawn into given axes share one bar
+    fig = Figure(layout="constrained")
+    maps = [P.plot_value_map(env, base[n], ax=ax) for n, ax in zip("AB", fig.subplots(1, 2))]
+    assert _colorbars(fig) == []
+    bar = P.value_colorbar(maps)
+    assert _colorbars(fig) == [bar.ax]
+    maps[1].image.set_clim(0, 2)
+    with pytest.raises(P.PlottingError, match="colour ranges"):
+        P.value_colorbar(maps)
+    # Figure 1: one shared bar for all panels
+    fig1 = P.figure1(env, base, {"A | F": base["A"] | base["F"]})
+    (bar_ax,) = _colorbars(fig1)
+    assert {m.image.get_clim() for m in fig1.value_maps} == {(0.0, 1.0)}
+
+
+def test_figure1_arrows_readable_at_book_width(env, base):
+    """Scaled to a 700 px page, each arrow is at least 9 px long with a shaft at least 1.5 px wide."""
+    fig = P.figure1(env, base, {"A | F": base["A"] | base["F"]})
+    P.to_png(fig, dpi=100)
+    scale = 700 / (fig.get_figwidth() * fig.dpi)  # the page shrinks wider figures, never widens
+    vm = fig.value_maps[0]
+    panel_px = vm.ax.get_window_extent().width * min(scale, 1.0)
+    cell_px = panel_px / env.free.shape[1]
+    assert cell_px / vm.arrows.scale >= 9  # scale_units="xy": an arrow is 1/scale cells long
+    assert vm.arrows.width * panel_px >= 1.5  # width is a fraction of the axes width
