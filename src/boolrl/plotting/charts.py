@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from .style import (PALETTE, SERIES_STYLES, PlottingError, as_1d, legend_below, legend_beside, new_axes, new_figure,
                     series_label, series_styles)
@@ -105,12 +105,18 @@ def _errorbars(ax: Axes, series: dict[str, np.ndarray], *, cumulative: bool, leg
                     marker=st.marker, markersize=3.2, markeredgecolor=st.colour, markerfacecolor="white",
                     linewidth=1.2, elinewidth=0.7, capsize=1.5, alpha=0.95, label=series_label(name))
     ax.set_xlim(-0.5, n_tasks - 0.5)
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    # as many whole-number ticks as fit the axis's length without running into each other
+    ax.xaxis.set_major_locator(MaxNLocator(nbins="auto", integer=True, steps=[1, 2, 5, 10]))
     ax.set_xlabel("task (numbered from 0)")
     ax.grid(alpha=0.3)
     if legend:
         legend_beside(ax)
     return ax
+
+
+def _thousands(value: float, _pos: int) -> str:
+    """Tick label 250000 → "250k": six-digit labels crowd a narrow panel."""
+    return f"{value / 1000:g}k" if value else "0"
 
 
 def samples_per_task(series: Mapping[str, Any], *, ax: Axes | None = None, log: bool = False,
@@ -150,6 +156,7 @@ def cumulative_samples(series: Mapping[str, Any], *, ax: Axes | None = None, leg
     """
     ax = _errorbars(new_axes(ax, (5.2, 3.0)), _series(series), cumulative=True, legend=legend)
     ax.set_ylabel("cumulative samples")
+    ax.yaxis.set_major_formatter(FuncFormatter(_thousands))
     ax.set_ylim(bottom=0)
     return ax
 
