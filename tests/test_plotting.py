@@ -335,7 +335,10 @@ def test_value_maps_have_colour_bars(env, base):
     maps = [P.plot_value_map(env, base[n], ax=ax) for n, ax in zip("AB", fig.subplots(1, 2))]
     assert _colorbars(fig) == []
     bar = P.value_colorbar(maps)
-    assert _colorbars(fig) == [bar.ax]
+    assert _colorbars(fig) == [bar.ax] and "V(s)" in bar.ax.get_ylabel()
+    fig_goals = Figure(layout="constrained")
+    slices = [P.plot_value_map(env, base["A"], goal=g, ax=ax) for g, ax in zip((0, 5), fig_goals.subplots(1, 2))]
+    assert r"\bar{Q}(s,g,a)" in P.value_colorbar(slices).ax.get_ylabel()
     maps[1].image.set_clim(0, 2)
     with pytest.raises(P.PlottingError, match="colour ranges"):
         P.value_colorbar(maps)

@@ -34,6 +34,7 @@ _TIE_TOL = 1e-12
 #: Colour-bar labels: a task's values, and one goal's slice of an EVF.
 _V_LABEL = r"$V(s)=\max_a Q(s,a)$"
 _GOAL_LABEL = r"$\max_a \bar{Q}(s,g,a)$"
+_MIXED_LABEL = r"value, from 0 to $r_{MAX} = 1$"
 
 
 def value_grid(env: FourRooms, values: np.ndarray) -> np.ndarray:
@@ -259,6 +260,7 @@ class ValueMap:
         self.policy = np.full(env.n_states, -1)
         self.drawn = np.zeros(env.n_states, dtype=bool)
         self.task = np.zeros(env.n_goals, dtype=bool)
+        self.goal: int | tuple[int, int] | None = None  # the goal whose slice is shown, if any
 
     @property
     def grid(self) -> np.ndarray:
@@ -293,7 +295,7 @@ class ValueMap:
             bits = source.task().bits if isinstance(source, EVF) else np.zeros(self.env.n_goals, bool)
         else:
             bits = as_bits(task, self.env.n_goals)
-        self.values, self.policy, self.task = v, pol, np.array(bits)
+        self.values, self.policy, self.task, self.goal = v, pol, np.array(bits), goal
         grid = np.full(self._shape, np.nan)
         grid[self._rows, self._cols] = v
         self.image.set_data(np.ma.masked_invalid(grid))
@@ -384,14 +386,16 @@ def plot_value_map(
     return vm.update(source, goal=goal, task=task, title=title, arrows=arrows)
 
 
-def value_colorbar(maps: Sequence[ValueMap], *, label: str = _V_LABEL) -> Colorbar:
+def value_colorbar(maps: Sequence[ValueMap], *, label: str | None = None) -> Colorbar:
     """One colour bar shared by value maps on one Figure that share a colour range.
 
     Parameters
     ----------
     maps : sequence of ValueMap
         Panels of one Figure, all with the same ``(vmin, vmax)``.
-    label : str
+    label : str, optional
+        Default: ``V(s)`` when the maps show tasks' values, ``max_a Q̄(s, g, a)`` when
+        they all show one goal's slice, a neutral "value" when they mix the two.
 
     Returns
     -------
@@ -407,6 +411,9 @@ def value_colorbar(maps: Sequence[ValueMap], *, label: str = _V_LABEL) -> Colorb
     limits = {m.image.get_clim() for m in maps}
     if len(limits) != 1:
         raise PlottingError(f"value maps with different colour ranges {sorted(limits)} cannot share a colour bar")
+    if label is None:
+        slices = {m.goal is not None for m in maps}
+        label = _MIXED_LABEL if len(slices) == 2 else _GOAL_LABEL if slices == {True} else _V_LABEL
     return figure.colorbar(maps[0].image, ax=[m.ax for m in maps], shrink=0.8, label=label)
 
 
