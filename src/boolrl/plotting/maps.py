@@ -386,7 +386,7 @@ def plot_value_map(
     return vm.update(source, goal=goal, task=task, title=title, arrows=arrows)
 
 
-def value_colorbar(maps: Sequence[ValueMap], *, label: str | None = None) -> Colorbar:
+def value_colorbar(maps: Sequence[ValueMap], *, label: str | None = None, location: str = "right") -> Colorbar:
     """One colour bar shared by value maps on one Figure that share a colour range.
 
     Parameters
@@ -396,11 +396,12 @@ def value_colorbar(maps: Sequence[ValueMap], *, label: str | None = None) -> Col
     label : str, optional
         Default: ``V(s)`` when the maps show tasks' values, ``max_a Q̄(s, g, a)`` when
         they all show one goal's slice, a neutral "value" when they mix the two.
+    location : {"right", "bottom"}
+        Beside the panels, or below them (a tall grid of panels keeps its width).
 
     Returns
     -------
     Colorbar
-        Placed to the right of all the panels.
     """
     maps = list(maps)
     if not maps or not all(isinstance(m, ValueMap) for m in maps):
@@ -414,7 +415,10 @@ def value_colorbar(maps: Sequence[ValueMap], *, label: str | None = None) -> Col
     if label is None:
         slices = {m.goal is not None for m in maps}
         label = _MIXED_LABEL if len(slices) == 2 else _GOAL_LABEL if slices == {True} else _V_LABEL
-    return figure.colorbar(maps[0].image, ax=[m.ax for m in maps], shrink=0.8, label=label)
+    if location not in ("right", "bottom"):
+        raise PlottingError(f"location must be 'right' or 'bottom', got {location!r}")
+    shape = {"shrink": 0.8} if location == "right" else {"shrink": 0.5, "aspect": 35, "pad": 0.02}
+    return figure.colorbar(maps[0].image, ax=[m.ax for m in maps], location=location, label=label, **shape)
 
 
 # ----------------------------------------------------------------------------- Figure 1
@@ -442,7 +446,8 @@ def figure1(
     panel_size : float
         Inches per panel.
     colorbar : bool
-        One colour bar for V, shared by all panels (they share the range [0, 1]).
+        One colour bar for V below the panels, shared by all (they share the range
+        [0, 1]); below rather than beside, so the panels keep the page's width.
 
     Returns
     -------
@@ -460,7 +465,7 @@ def figure1(
         raise PlottingError(f"ncols must be a positive integer, got {ncols!r}")
     n_base_rows = -(-len(base) // ncols)
     nrows = n_base_rows + -(-len(composed or {}) // ncols)
-    fig = new_figure((panel_size * ncols + (0.9 if colorbar else 0), (panel_size + 0.35) * nrows))
+    fig = new_figure((panel_size * ncols, (panel_size + 0.35) * nrows + (0.6 if colorbar else 0)))
     axes = fig.subplots(nrows, ncols, squeeze=False)
     maps: list[ValueMap] = []
     letters = "abcdefghijklmnopqrstuvwxyz"
@@ -473,6 +478,6 @@ def figure1(
         if not ax.images:
             ax.set_axis_off()
     if colorbar:
-        value_colorbar(maps).ax.tick_params(labelsize=8)
+        value_colorbar(maps, location="bottom").ax.tick_params(labelsize=8)
     fig.value_maps = maps  # type: ignore[attr-defined]
     return fig
