@@ -339,12 +339,16 @@ def test_value_maps_have_colour_bars(env, base):
     fig_goals = Figure(layout="constrained")
     slices = [P.plot_value_map(env, base["A"], goal=g, ax=ax) for g, ax in zip((0, 5), fig_goals.subplots(1, 2))]
     assert r"\bar{Q}(s,g,a)" in P.value_colorbar(slices).ax.get_ylabel()
+    with pytest.raises(P.PlottingError, match="location"):
+        P.value_colorbar(maps, location="inside")
     maps[1].image.set_clim(0, 2)
     with pytest.raises(P.PlottingError, match="colour ranges"):
         P.value_colorbar(maps)
     # Figure 1: one shared bar for all panels
     fig1 = P.figure1(env, base, {"A | F": base["A"] | base["F"]})
     (bar_ax,) = _colorbars(fig1)
+    P.to_png(fig1, dpi=80)
+    assert bar_ax.get_position().y1 < min(m.ax.get_position().y0 for m in fig1.value_maps)  # below them
     assert {m.image.get_clim() for m in fig1.value_maps} == {(0.0, 1.0)}
 
 
