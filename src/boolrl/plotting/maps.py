@@ -20,8 +20,8 @@ from matplotlib.figure import Figure
 
 from ..evf import EVF
 from ..tasks import as_bits
-from ..world import DOWN, LEFT, RIGHT, STAY, UP, FourRooms
-from .style import PALETTE, VALUE_CMAP, PlottingError, new_axes, new_figure, require_four_rooms, to_png
+from ..world import DOWN, LEFT, RIGHT, STAY, UP, FourRooms, check_world
+from .style import PALETTE, VALUE_CMAP, PlottingError, new_axes, new_figure, to_png
 
 __all__ = ["ValueMap", "arrow_field", "value_grid", "draw_map", "plot_value_map", "value_colorbar", "figure1"]
 
@@ -39,7 +39,7 @@ _MIXED_LABEL = r"value, from 0 to $r_{MAX} = 1$"
 
 def value_grid(env: FourRooms, values: np.ndarray) -> np.ndarray:
     """Lay a per-state array out on the map: shape (S,) → (H, W), walls NaN."""
-    env = require_four_rooms(env)
+    env = check_world(env, PlottingError)
     v = np.asarray(values, dtype=float)
     if v.shape != (env.n_states,):
         raise PlottingError(f"values must have shape ({env.n_states},), got {v.shape}")
@@ -68,7 +68,7 @@ def arrow_field(env: FourRooms, policy: np.ndarray) -> tuple[np.ndarray, np.ndar
     stay : ndarray of bool, shape (S,)
         True where the action is STAY (drawn as a dot).
     """
-    env = require_four_rooms(env)
+    env = check_world(env, PlottingError)
     n_actions = env.model.n_actions
     pol = np.asarray(policy)
     if pol.shape != (env.n_states,) or not np.issubdtype(pol.dtype, np.integer):
@@ -166,7 +166,7 @@ def draw_map(
         ``ax.images[0].get_array()`` is the (H, W) category image: 0 wall, 1 floor,
         2 goal, 3 desired goal.
     """
-    env = require_four_rooms(env)
+    env = check_world(env, PlottingError)
     bits = as_bits(task, env.n_goals)
     ax = new_axes(ax)
     cat = env.free.astype(int)  # 0 wall, 1 floor
@@ -227,7 +227,7 @@ class ValueMap:
 
     def __init__(self, env: FourRooms, ax: Axes | None = None, *, vmin: float = 0.0, vmax: float = 1.0,
                  colorbar: bool | None = None):
-        self.env = require_four_rooms(env)
+        self.env = check_world(env, PlottingError)
         own_figure = ax is None
         self.ax = new_axes(ax)
         self.figure = self.ax.figure
@@ -454,7 +454,7 @@ def figure1(
     Figure
         ``fig.value_maps`` lists the :class:`ValueMap` of each panel, in order.
     """
-    env = require_four_rooms(env)
+    env = check_world(env, PlottingError)
     panels = list(base.items()) + list((composed or {}).items())
     if not panels:
         raise PlottingError("figure1 needs at least one EVF")

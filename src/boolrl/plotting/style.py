@@ -20,7 +20,6 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ..world import FourRooms
 
 #: The Okabe–Ito colour-blind-safe palette (Okabe & Ito, 2008), by name.
 PALETTE: dict[str, str] = {
@@ -163,14 +162,6 @@ def to_png(fig: Figure, dpi: float | None = None) -> bytes:
     return buf.getvalue()
 
 
-def require_four_rooms(obj: Any, what: str = "env") -> FourRooms:
-    """``obj`` if it is a :class:`~boolrl.world.FourRooms` world, else :class:`PlottingError`.
-
-    The plotting twin of the library's one world check; same signature, so the two can merge.
-    """
-    if not isinstance(obj, FourRooms):
-        raise PlottingError(f"{what} must be a FourRooms world, got {type(obj).__name__}")
-    return obj
 
 
 def as_1d(name: str, x: Any) -> np.ndarray:
