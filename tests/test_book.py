@@ -264,15 +264,18 @@ def test_chapter_is_complete(path: Path):
     exercises = re.findall(r"^#{2,3} Exercise (\d+\.\d+)", text, re.M)
     assert len(exercises) >= 2, f"only {len(exercises)} exercises"
     assert re.search(r"^#{2,3} Summary", text, re.M), "no 'Summary' section"
-    assert any(c.lstrip().startswith("# NBVAL_CHECK_OUTPUT") for c in code), "no # NBVAL_CHECK_OUTPUT cell"
+    assert any("nbval-check-output" in c["metadata"].get("tags", []) for c in nb["cells"] if c["cell_type"] == "code"), \
+        "no cell tagged nbval-check-output"
     # Every exercise has a cell to fill in, a self-check from boolrl.exercises, and a folded solution.
     fill_ins = [c for c in code if re.search(r"^\w+ = \.\.\.", c, re.M)]
     checks = [c for c in code if re.search(r"\bex\.check_\w+\(", c)]
-    solutions = [c for c in nb["cells"] if c["cell_type"] == "code" and "hide-input" in c["metadata"].get("tags", [])
-                 and c["metadata"].get("jupyter", {}).get("source_hidden")]
+    hidden = {"source_hidden": True, "outputs_hidden": True}
+    solutions = [c for c in nb["cells"] if c["cell_type"] == "code" and "hide-cell" in c["metadata"].get("tags", [])
+                 and hidden.items() <= c["metadata"].get("jupyter", {}).items()]
     assert len(fill_ins) >= len(exercises), "an exercise lacks a cell to fill in (`answer = ...`)"
     assert len(checks) >= 2 * len(exercises), "an exercise lacks a self-check (on the reader's answer and the solution)"
-    assert len(solutions) >= len(exercises), "an exercise lacks a folded solution (tag hide-input + source_hidden)"
+    assert len(solutions) >= len(exercises), \
+        "an exercise lacks a hidden solution (tag hide-cell + jupyter source_hidden and outputs_hidden)"
 
 
 @pytest.mark.parametrize("path", _chapters() + [BOOK / "index.ipynb"], ids=lambda p: p.stem)

@@ -129,13 +129,14 @@ def load_runtimes(book_dir: str | os.PathLike | None = None) -> dict:
 
 
 def measure_runtimes(chapters: Sequence[str] | None = None, *, book_dir: str | os.PathLike | None = None,
-                     out: str | os.PathLike | None = None, timeout: int = 600) -> dict:
+                     out: str | os.PathLike | None = None, timeout: int = 600, save: bool = False) -> dict:
     """Run each chapter top to bottom in a fresh kernel and record the wall-clock time.
 
     The kernel starts with one BLAS/OpenMP thread (:data:`THREAD_ENV`) and with
     ``PYTHONPATH`` pointing at this copy of the library; the time includes kernel
     start-up, as a reader's *Run All* after opening the notebook does. The notebook
-    files are not modified.
+    files are modified only with ``save=True`` (then each is written back executed, as
+    ``jupyter nbconvert --execute --inplace`` would).
 
     Parameters
     ----------
@@ -146,12 +147,18 @@ def measure_runtimes(chapters: Sequence[str] | None = None, *, book_dir: str | o
         The book folder, and the JSON file to write (``book/_data/runtimes.json``).
     timeout : int
         Seconds allowed per cell.
+    save : bool
+        Write each executed notebook back to its file.
 
     Returns
     -------
     dict
         ``{"measured": ISO time, "machine": ..., "cores": n, "threads": 1, "command": ...,
-        "chapters": {stem: {"seconds": float}}}`` — what was written.
+        "chapters": {stem: {"seconds": float, "kernel_cpu_seconds": float,
+        "load_before": float}}}`` — what was written. ``seconds`` is wall-clock time
+        including kernel start-up (what the headers print); ``kernel_cpu_seconds`` the
+        kernel's CPU time and ``load_before`` the one-minute load average as the chapter
+        started, since other work on the machine inflates the wall-clock time.
     """
     import nbformat
     from nbclient import NotebookClient
@@ -172,8 +179,19 @@ def measure_runtimes(chapters: Sequence[str] | None = None, *, book_dir: str | o
         client = NotebookClient(nb, timeout=timeout, kernel_name="python3",
                                 resources={"metadata": {"path": str(book)}})
         start = time.perf_counter()
-        client.execute(env=env)
-        results[name] = {"seconds": round(time.perf_counter() - start, 1)}
+        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+        with client.setup_kernel(env=env):
+            info = client.wait_for_reply(client.kc.kernel_info())
+            nb.metadata["language_info"] = info["content"]["language_info"]
+            for index, cell in enumerate(nb.cells):
+                client.execute_cell(cell, index, execution_count=client.code_cells_executed + 1)
+            client.set_widgets_metadata()
+            seconds = time.perf_counter() - start
+            cpu = _kernel_cpu_seconds(client, nb)
+        results[name] = {"seconds": round(seconds, 1), "kernel_cpu_seconds": cpu,
+                         "load_before": None if load is None else round(load, 2)}
+        if save:
+            nbformat.write(nb, paths[name])
     data = {
         "measured": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores",
@@ -185,6 +203,26 @@ def measure_runtimes(chapters: Sequence[str] | None = None, *, book_dir: str | o
     out_path.parent.mkdir(parents=True, exist_ok=True)
     out_path.write_text(json.dumps(data, indent=2) + "\n")
     return data
+
+
+def _kernel_cpu_seconds(client, nb) -> float | None:
+    """CPU seconds the kernel process has used (user + system), asked of the kernel itself.
+
+    On a busy machine wall-clock time overstates what a reader on an idle one waits; the
+    kernel's CPU time does not (the chapters compute in one thread). The probe cell is
+    appended, run and removed again, so the notebook is unchanged."""
+    import nbformat
+
+    probe = nbformat.v4.new_code_cell("import resource as _r\n_u = _r.getrusage(_r.RUSAGE_SELF)\n"
+                                      "print(round(_u.ru_utime + _u.ru_stime, 1))\ndel _r, _u")
+    nb.cells.append(probe)
+    try:
+        client.execute_cell(probe, len(nb.cells) - 1)
+        return float("".join(o.get("text", "") for o in probe.outputs).strip())
+    except Exception:  # no resource module (Windows), or the probe failed: wall-clock time stands alone
+        return None
+    finally:
+        nb.cells.pop()
 
 
 def _seconds_text(seconds: float) -> str:
@@ -211,10 +249,14 @@ def say_runtime(chapter: str, book_dir: str | os.PathLike | None = None):
     entry = data["chapters"].get(chapter)
     if entry is None:
         return say("*This notebook's run time has not been measured yet (`python -m boolrl.book runtimes`).*")
-    return say("*The notebook runs top to bottom in about {t} on {cores} cores (one measurement, {when},"
-               " with one BLAS thread, kernel start-up included).*",
+    cpu = entry.get("kernel_cpu_seconds")
+    load = entry.get("load_before")
+    return say("*The notebook runs top to bottom in about {t} on {cores} cores{cpu} (one measurement, {when}, with"
+               " one BLAS thread, kernel start-up included{load}).*",
                t=_seconds_text(entry["seconds"]), cores=data.get("cores", "?"),
-               when=str(data.get("measured", "?"))[:10])
+               cpu="" if cpu is None else f", {_seconds_text(cpu)} of it computing in the kernel",
+               when=str(data.get("measured", "?"))[:10],
+               load="" if load is None else f"; the machine was shared, load average {load:.1f}")
 
 
 def _chapter_title(nb: dict) -> str:
@@ -238,16 +280,21 @@ def runtime_table(book_dir: str | os.PathLike | None = None) -> str:
     """teaching.md's table of chapters, reading times (from each chapter's header) and
     measured run times (from ``runtimes.json``), as Markdown."""
     data = load_runtimes(book_dir)
-    rows = ["| chapter | reading | exercises | run time |", "| --- | --- | --- | --- |"]
+    rows = ["| chapter | reading | exercises | run time | of which kernel CPU | load average |",
+            "| --- | --- | --- | --- | --- | --- |"]
     for path in chapter_paths(book_dir):
         nb = json.loads(path.read_text())
         reading, exercising = _reading_times(nb)
         entry = data["chapters"].get(path.stem)
         run = _seconds_text(entry["seconds"]) if entry else "not measured"
-        rows.append(f"| {_chapter_title(nb)} | {reading} | {exercising} | {run} |")
+        cpu = _seconds_text(entry["kernel_cpu_seconds"]) if entry and entry.get("kernel_cpu_seconds") else "—"
+        load = f"{entry['load_before']:.1f}" if entry and entry.get("load_before") is not None else "—"
+        rows.append(f"| {_chapter_title(nb)} | {reading} | {exercising} | {run} | {cpu} | {load} |")
     note = (f"Measured {str(data.get('measured', '?'))[:10]} on {data.get('machine', '?')}, one BLAS thread,"
             f" kernel start-up included, with `{data.get('command', 'python -m boolrl.book runtimes')}`"
-            " (one measurement; the chapters' headers print the same numbers).")
+            " (one measurement; the chapters' headers print the same numbers). On a shared machine (load average"
+            " above the number of cores) the wall-clock time overstates what a reader waits; the kernel's CPU"
+            " time, plus a few seconds of start-up, is closer.")
     return "\n".join(rows) + "\n\n" + note
 
 
@@ -265,7 +312,7 @@ class Exercise:
     chapter : str
         The notebook's stem.
     question : str
-        The task text's first sentence (Markdown).
+        The opening of the task text (Markdown): whole sentences of its first paragraph.
     checks : tuple of str
         The ``boolrl.exercises`` functions the exercise's check cell calls.
     roles : dict
@@ -279,19 +326,33 @@ class Exercise:
     roles: dict
 
 
-def _first_sentence(text: str, limit: int = 220) -> str:
+def _sentences(text: str) -> list[str]:
+    """``text`` split after ". ", "? " and "! " outside ``$…$`` and backticks (maths and code hold dots)."""
     text = " ".join(text.split())
-    # A sentence ends at ". ", "? " or "! " outside $…$ and `…` (cells and maths hold dots).
-    depth_math = depth_code = False
+    out, start, in_math, in_code = [], 0, False, False
     for i, ch in enumerate(text):
         if ch == "$":
-            depth_math = not depth_math
+            in_math = not in_math
         elif ch == "`":
-            depth_code = not depth_code
-        elif ch in ".?!" and not depth_math and not depth_code and (i + 1 == len(text) or text[i + 1] == " "):
-            text = text[: i + 1]
+            in_code = not in_code
+        elif ch in ".?!" and not (in_math or in_code) and (i + 1 == len(text) or text[i + 1] == " "):
+            out.append(text[start:i + 1].strip())
+            start = i + 1
+    if text[start:].strip():
+        out.append(text[start:].strip())
+    return out
+
+
+def _opening(text: str, enough: int = 120, limit: int = 300) -> str:
+    """The opening of an exercise: whole sentences of its first paragraph, at least ``enough``
+    characters when the paragraph has them, cut at ``limit``."""
+    paragraph = text.strip().split("\n\n")[0]
+    chosen = ""
+    for sentence in _sentences(paragraph):
+        chosen = f"{chosen} {sentence}".strip()
+        if len(chosen) >= enough:
             break
-    return text if len(text) <= limit else text[: limit - 1].rstrip() + "…"
+    return chosen if len(chosen) <= limit else chosen[: limit - 1].rstrip() + "…"
 
 
 def exercises(book_dir: str | os.PathLike | None = None) -> list[Exercise]:
@@ -316,9 +377,17 @@ def exercises(book_dir: str | os.PathLike | None = None) -> list[Exercise]:
                     meta = other.get("metadata", {}).get("boolrl", {})
                     if other["cell_type"] == "code" and meta.get("exercise") == number:
                         roles[meta.get("role")] = j
-                check_src = "".join(cells[roles["check"]]["source"]) if "check" in roles else ""
+                if "check" in roles:
+                    check_src = "".join(cells[roles["check"]]["source"])
+                else:  # a notebook without exercise metadata: the code cells up to the next markdown cell
+                    following = []
+                    for other in cells[i + 1:]:
+                        if other["cell_type"] != "code":
+                            break
+                        following.append("".join(other["source"]))
+                    check_src = "\n".join(following)
                 checks = tuple(dict.fromkeys(_CHECK_CALL.findall(check_src)))
-                out.append(Exercise(number, path.stem, _first_sentence(body), checks, roles))
+                out.append(Exercise(number, path.stem, _opening(body), checks, roles))
     return out
 
 
@@ -340,9 +409,9 @@ def _cell_text(text: str) -> str:
 
 
 def exercise_table(book_dir: str | os.PathLike | None = None) -> str:
-    """teaching.md's exercise table: per exercise, its question's first sentence, the
+    """teaching.md's exercise table: per exercise, the opening of its task text, the
     self-check it calls and what that check compares (the check's docstring)."""
-    rows = ["| exercise | the question (first sentence) | self-check: what it compares |", "| --- | --- | --- |"]
+    rows = ["| exercise | the task (its opening) | self-check: what it compares |", "| --- | --- | --- |"]
     for e in exercises(book_dir):
         checks = "; ".join(f"`ex.{c}`: {_check_summary(c)}" for c in e.checks) or "(no self-check)"
         rows.append(f"| {e.number} | {_cell_text(e.question)} | {_cell_text(checks)} |")
@@ -375,9 +444,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("command", choices=["runtimes", "tables"])
     p.add_argument("chapters", nargs="*", help="chapter stems to measure (default: all)")
     p.add_argument("--book", default=None, help="the book folder (default: found from the working directory)")
-    args = p.parse_args(argv)
+    p.add_argument("--save", action="store_true", help="also write each executed notebook back to its file")
+    args = p.parse_intermixed_args(argv)
     if args.command == "runtimes":
-        data = measure_runtimes(args.chapters or None, book_dir=args.book)
+        data = measure_runtimes(args.chapters or None, book_dir=args.book, save=args.save)
         for name, entry in data["chapters"].items():
             print(f"{name}: {entry['seconds']:.1f} s")
     print(update_teaching(args.book))

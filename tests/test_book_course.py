@@ -1,0 +1,341 @@
+"""The book as a course: the conventions every committed notebook must keep.
+
+These read the committed files (fast; nbval re-executes the notebooks separately):
+no measured number typed in prose, every exercise in three roles with its solution hidden
+(source and output) and not given away elsewhere, plain Markdown that JupyterLab renders,
+nbval tags instead of comments, alt text on figures, each chapter's run-time cell, and the
+teacher page's generated tables equal to what :mod:`boolrl.book` generates now.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+
+from boolrl import book
+from boolrl import exercises as ex
+
+ROOT = Path(__file__).resolve().parents[1]
+BOOK = ROOT / "book"
+CHAPTERS = sorted(p for p in BOOK.glob("*.ipynb") if re.match(r"\d\d_", p.name))
+NOTEBOOKS = [BOOK / "index.ipynb", *CHAPTERS]
+ROLES = ("answer", "check", "solution")
+
+
+def _nb(path: Path) -> dict:
+    return json.loads(path.read_text())
+
+
+def _src(cell: dict) -> str:
+    return "".join(cell["source"])
+
+
+def _ids(paths):
+    return [p.stem for p in paths]
+
+
+def _output_texts(cell: dict) -> list[str]:
+    """The text a reader sees in a cell's outputs (streams, plain text, Markdown, HTML)."""
+    texts = []
+    for out in cell.get("outputs", []):
+        if "text" in out:
+            texts.append("".join(out["text"]))
+        for mime in ("text/plain", "text/markdown", "text/html"):
+            if mime in out.get("data", {}):
+                texts.append("".join(out["data"][mime]))
+    return texts
+
+
+# ------------------------------------------------------------------------ numbers in prose
+#: Facts of the domain and parameter choices of the paper that prose may state (BOOK_CONVENTIONS):
+#: 13 × 13 map, 104 cells, 40 goals, 5 actions, 6 base tasks, Table 1's 4 goals and 16 tasks,
+#: the paper's 25 lifetimes of 50 tasks, small counts 0-3.
+ALLOWED_INTEGERS = {0, 1, 2, 3, 4, 5, 6, 13, 16, 25, 40, 50, 104}
+ALLOWED_DECIMALS = {"0.95"}  # γ, a parameter choice
+UNITS = (r"s|ms|sec|secs|seconds?|minutes?|hours?|samples|transitions|episodes|steps|tasks|skills|products"
+         r"|literals|lifetimes|runs|goals|times|percent|×|x")
+NUMBER_WORDS = (r"seven|eight|nine|ten|eleven|twelve|thirteen|fourteen|fifteen|twenty|thirty|sixty|hundreds?"
+                r"|thousands?|millions?")
+APPROX = r"\b(?:about|around|roughly|nearly|almost|approximately)\s+(?:\d|a fifth|a quarter|a third|a tenth|half|" \
+         + NUMBER_WORDS + r")"
+REFERENCE = re.compile(
+    r"(?:\b(?:sections?|chapters?|exercises?|theorems?|definitions?|figures?|tables?|algorithms?|equations?|"
+    r"parts?|weeks?|sessions?|rows?|columns?|labels?|task|goal|cells?|step)|§)\s*\(?\d+(?:\.\d+)*[a-z]?\)?"
+    r"(?:\s*(?:–|-|,|and|or|to|…|\.\.\.)\s*\d+(?:\.\d+)*\)?)*", re.I)
+
+
+def _prose(text: str) -> str:
+    """Markdown with maths, code, link targets, headings' numbers, references and years removed."""
+    text = re.sub(r"```.*?```", " ", text, flags=re.S)
+    text = re.sub(r"\$\$.*?\$\$", " ", text, flags=re.S)
+    text = re.sub(r"\$[^$]*\$", " ", text)
+    text = re.sub(r"`[^`]*`", " ", text)
+    text = re.sub(r"\]\([^)]*\)", "]", text)
+    text = re.sub(r"^#+\s+\d+(?:\.\d+)*", "#", text, flags=re.M)
+    text = re.sub(r"^\s*(?:\d+\.|-)\s", " ", text, flags=re.M)  # list markers
+    text = re.sub(r"^\*Reading time:.*$", " ", text, flags=re.M)  # an estimate, not a measurement
+    text = REFERENCE.sub(" ", text)
+    text = re.sub(r"\b(?:19|20)\d\d\b", " ", text)
+    text = re.sub(r"\b(?:Python|version|v)\s*\d+(?:\.\d+)+", " ", text)  # software versions
+    return text
+
+
+def measured_looking(text: str) -> list[str]:
+    """Snippets of ``text`` (Markdown) that look like measured numbers typed by hand."""
+    prose = _prose(text)
+    found = []
+    for m in re.finditer(r"(?<![\w.])\d+\.\d+(?![\w.])", prose):
+        if m.group(0) not in ALLOWED_DECIMALS:
+            found.append(m.group(0))
+    found += [m.group(0) for m in re.finditer(r"\d+(?:\.\d+)?\s*%", prose)]
+    found += [m.group(0) for m in re.finditer(r"(?<![\w.])\d{1,3}(?:,\d{3})+(?![\w])", prose)]
+    found += [m.group(0) for m in re.finditer(r"(?<![\w.])\d+(?:\.\d+)?\s?[kKM]\b", prose)]
+    for m in re.finditer(rf"(?<![\w.])(\d+)\s*(?:learned\s+|random\s+|base\s+|single-goal\s+)?(?:{UNITS})(?![\w])", prose):
+        if int(m.group(1)) not in ALLOWED_INTEGERS:
+            found.append(m.group(0))
+    found += [m.group(0) for m in re.finditer(rf"\b(?:{NUMBER_WORDS})\s+(?:learned\s+|random\s+)?(?:{UNITS})\b",
+                                              prose, re.I)]
+    found += [m.group(0) for m in re.finditer(APPROX, prose, re.I)]
+    return found
+
+
+@pytest.mark.parametrize("text, bad", [
+    ("the greedy fallback starts above 12 learned tasks", True),
+    ("about 0.5 s per task at 8 learned tasks and about **50 s** at 10", True),
+    ("Minimisation cuts the expressions to about a fifth.", True),
+    ("it learns 9.76 tasks on average", True),
+    ("few-shot spent 47% of the samples", True),
+    ("GOQL needs 41,758 samples", True),
+    ("172.8k samples per lifetime", True),
+    ("it learns about ten", True),
+    ("at the fifteen goals the target desires", True),
+    ("The map is 13 × 13 with 104 cells, 40 goals, 5 actions and 6 base tasks; γ = 0.95.", False),
+    ("Exercise 5.2 and section 6.5 use Theorem 2 (Nangue Tasse et al., 2020).", False),
+    ("the rule $\\max |Q - Q^*| \\le 10^{-3}$ and `UntilClose(tol=1e-3)`", False),
+    ("## 5.3 Why not SymPy's SOPform?", False),
+    ("the paper's 25 lifetimes of 50 tasks", False),
+    ("On your own machine (Python 3.10 or newer)", False),
+])
+def test_the_number_detector(text, bad):
+    assert bool(measured_looking(text)) is bad, measured_looking(text)
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=_ids(NOTEBOOKS))
+def test_no_measured_number_is_typed_in_a_markdown_cell(path):
+    problems = []
+    for i, cell in enumerate(_nb(path)["cells"]):
+        if cell["cell_type"] == "markdown":
+            problems += [f"cell {i}: {snippet!r}" for snippet in measured_looking(_src(cell))]
+    assert not problems, ("numbers that look measured are typed in prose; print them with boolrl.book.say "
+                          f"from the cell that computes them: {problems}")
+
+
+# ------------------------------------------------------------------------ plain Markdown, nbval tags
+RAW_MYST = ("{cite", "```{", ":::", "{ref}", "{doc}", "{numref}", "{eq}", "{glue", "{term}")
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=_ids(NOTEBOOKS))
+def test_markdown_cells_are_plain_markdown(path):
+    bad = [(i, token) for i, cell in enumerate(_nb(path)["cells"]) if cell["cell_type"] == "markdown"
+           for token in RAW_MYST if token in _src(cell)]
+    assert not bad, f"MyST roles/directives show as raw text in JupyterLab: {bad}"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=_ids(NOTEBOOKS))
+def test_nbval_uses_tags_not_comments(path):
+    cells = _nb(path)["cells"]
+    commented = [i for i, c in enumerate(cells) if "NBVAL_CHECK_OUTPUT" in _src(c)]
+    assert not commented, f"cells {commented} still carry a # NBVAL_CHECK_OUTPUT comment (use the tag)"
+    if path in CHAPTERS:
+        assert any("nbval-check-output" in c["metadata"].get("tags", []) for c in cells), "no nbval-check-output cell"
+
+
+# ------------------------------------------------------------------------ exercises
+def _exercise_cells(nb: dict) -> dict[str, dict[str, int]]:
+    roles: dict[str, dict[str, int]] = {}
+    for i, cell in enumerate(nb["cells"]):
+        meta = cell.get("metadata", {}).get("boolrl")
+        if meta is not None:
+            assert cell["cell_type"] == "code", f"cell {i} has exercise metadata but is not code"
+            assert meta.get("role") in ROLES, f"cell {i}: role {meta.get('role')!r} is not one of {ROLES}"
+            assert meta["role"] not in roles.setdefault(meta["exercise"], {}), \
+                f"exercise {meta['exercise']} has two {meta['role']} cells"
+            roles[meta["exercise"]][meta["role"]] = i
+    return roles
+
+
+@pytest.mark.parametrize("path", CHAPTERS, ids=_ids(CHAPTERS))
+def test_every_exercise_has_its_three_roles_after_its_heading(path):
+    nb = _nb(path)
+    cells = nb["cells"]
+    roles = _exercise_cells(nb)
+    headings = []
+    for i, cell in enumerate(cells):
+        if cell["cell_type"] == "markdown":
+            headings += [(m.group(1), i) for m in re.finditer(r"^### Exercise (\d+\.\d+)\s*$", _src(cell), re.M)]
+    assert len(headings) >= 2, "a chapter has at least two exercises"
+    chapter = int(path.name[:2])
+    for number, i in headings:
+        assert number.split(".")[0] == str(chapter), f"Exercise {number} is in chapter {chapter}"
+        assert _src(cells[i]).lstrip().startswith(f"### Exercise {number}"), \
+            f"Exercise {number}'s heading must open its cell (nothing above it in the cell)"
+        assert set(roles.get(number, {})) == set(ROLES), \
+            f"Exercise {number} lacks role(s) {set(ROLES) - set(roles.get(number, {}))}"
+        assert [roles[number][r] for r in ROLES] == [i + 1, i + 2, i + 3], \
+            f"Exercise {number}: the answer, check and solution cells must follow its heading, in that order"
+    assert set(roles) == {n for n, _ in headings}, "exercise metadata names an exercise with no heading"
+
+
+def _exercise_roles(paths):
+    for path in paths:
+        nb = _nb(path)
+        for number, roles in _exercise_cells(nb).items():
+            yield path, nb, number, roles
+
+
+EXERCISES = list(_exercise_roles(CHAPTERS))
+EX_IDS = [n for _, _, n, _ in EXERCISES]
+
+
+@pytest.mark.parametrize("path, nb, number, roles", EXERCISES, ids=EX_IDS)
+def test_answer_cell_is_unanswered_and_check_says_so(path, nb, number, roles):
+    answer = nb["cells"][roles["answer"]]
+    assert re.search(rf"^answer_{number.replace('.', '_')}\s*=\s*\.\.\.", _src(answer), re.M), \
+        f"the answer cell of {number} must be committed unanswered: answer_{number.replace('.', '_')} = ..."
+    check = nb["cells"][roles["check"]]
+    calls = re.findall(r"\bex\.(check_\w+)\(", _src(check))
+    assert calls and all(hasattr(ex, c) for c in calls), f"{number}'s check cell must call boolrl.exercises checks"
+    shown = "\n".join(_output_texts(check))
+    assert "✘" in shown and "✔" not in shown, f"{number}'s committed check output must be the unanswered verdict"
+
+
+@pytest.mark.parametrize("path, nb, number, roles", EXERCISES, ids=EX_IDS)
+def test_solution_is_hidden_in_both_ways_and_checks_itself(path, nb, number, roles):
+    cell = nb["cells"][roles["solution"]]
+    assert "hide-cell" in cell["metadata"].get("tags", []), f"{number}: solution lacks the hide-cell tag (HTML)"
+    hidden = cell["metadata"].get("jupyter", {})
+    assert hidden.get("source_hidden") is True and hidden.get("outputs_hidden") is True, \
+        f"{number}: solution must be collapsed in JupyterLab, source and outputs"
+    assert _src(cell).startswith(f"# Solution {number}"), f"{number}: the solution's first line is '# Solution {number}. ...'"
+    assert re.search(r"\bex\.check_\w+\(", _src(cell)), f"{number}: the solution ends by checking itself"
+    assert any("✔" in t for t in _output_texts(cell)), f"{number}: the committed solution's check must say ✔"
+
+
+def _visible_texts(paths) -> list[tuple[str, str]]:
+    """(where, text) for everything a reader sees without unfolding a solution."""
+    seen = []
+    for path in paths:
+        for i, cell in enumerate(_nb(path)["cells"]):
+            if cell.get("metadata", {}).get("boolrl", {}).get("role") == "solution":
+                continue
+            if cell["cell_type"] == "markdown":
+                seen.append((f"{path.stem} cell {i}", _src(cell)))
+            else:
+                seen += [(f"{path.stem} cell {i} output", t) for t in _output_texts(cell)]
+    return seen
+
+
+@pytest.mark.parametrize("path, nb, number, roles", EXERCISES, ids=EX_IDS)
+def test_no_visible_cell_gives_a_solution_away(path, nb, number, roles):
+    printed = "\n".join(_output_texts(nb["cells"][roles["solution"]]))
+    answers = [line.strip() for line in printed.splitlines()
+               if len(line.strip()) >= 8 and not line.strip().startswith(("✔", "<"))]
+    leaks = [(where, a) for a in answers for where, text in _visible_texts(NOTEBOOKS) if a in text]
+    assert not leaks, f"what solution {number} prints is visible elsewhere: {leaks}"
+
+
+def test_no_unlabelled_solution_cells():
+    for path in CHAPTERS:
+        for i, cell in enumerate(_nb(path)["cells"]):
+            if cell["cell_type"] == "code" and _src(cell).lstrip().startswith("# Solution"):
+                assert cell["metadata"].get("boolrl", {}).get("role") == "solution", f"{path.name} cell {i}"
+
+
+# ------------------------------------------------------------------------ figures
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=_ids(NOTEBOOKS))
+def test_every_figure_has_alt_text(path):
+    for i, cell in enumerate(_nb(path)["cells"]):
+        outputs = cell.get("outputs", [])
+        if any("image/png" in o.get("data", {}) or "image/svg+xml" in o.get("data", {}) for o in outputs):
+            alt = cell["metadata"].get("mystnb", {}).get("image", {}).get("alt", "")
+            assert len(alt) >= 20, f"{path.name} cell {i}: a figure needs metadata mystnb.image.alt describing it"
+        for text in _output_texts(cell):
+            for img in re.findall(r"<img\b[^>]*>", text):
+                assert re.search(r'\balt="[^"]+"', img), f"{path.name} cell {i}: an <img> without alt text"
+
+
+# ------------------------------------------------------------------------ run times
+@pytest.mark.parametrize("path", CHAPTERS, ids=_ids(CHAPTERS))
+def test_chapter_header_prints_its_measured_run_time(path):
+    cells = _nb(path)["cells"]
+    call = f'say_runtime("{path.stem}")'
+    assert any(c["cell_type"] == "code" and call in _src(c) for c in cells[:3]), \
+        f"one of the first three cells must call {call}"
+    typed = [i for i, c in enumerate(cells) if c["cell_type"] == "markdown"
+             and re.search(r"runs top to bottom in about|run time", _src(c), re.I)]
+    assert not typed, f"cells {typed} type a run time; the say_runtime cell prints it"
+    assert path.stem in book.load_runtimes(BOOK)["chapters"], f"{path.stem} missing from book/_data/runtimes.json"
+
+
+def test_teaching_tables_are_what_the_generator_writes():
+    text = (BOOK / "teaching.md").read_text()
+    for markers, generate in [(book.RUNTIME_MARKERS, book.runtime_table), (book.EXERCISE_MARKERS, book.exercise_table)]:
+        assert book.replace_between_markers(text, markers, generate(BOOK)) == text, \
+            f"teaching.md's table between {markers[0]!r} … is stale: run `python -m boolrl.book tables`"
+
+
+def test_exercise_table_lists_every_exercise_with_the_check_it_calls():
+    table = book.exercise_table(BOOK)
+    rows = [r for r in table.splitlines()[2:]]
+    found = book.exercises(BOOK)
+    assert [r.split("|")[1].strip() for r in rows] == [e.number for e in found]
+    for e, row in zip(found, rows):
+        assert e.checks, f"Exercise {e.number} calls no boolrl.exercises check"
+        for c in e.checks:
+            assert f"`ex.{c}`" in row
+
+
+def test_teaching_mentions_only_exercises_that_exist():
+    numbers = {e.number for e in book.exercises(BOOK)}
+    text = (BOOK / "teaching.md").read_text()
+    mentioned = set(re.findall(r"Exercises? (\d+\.\d+)", text))
+    assert mentioned <= numbers, f"teaching.md mentions exercises that do not exist: {mentioned - numbers}"
+
+
+def test_teaching_has_the_course_sections():
+    text = (BOOK / "teaching.md").read_text()
+    assert "## Grading with nbgrader" in text
+    assert "python -m boolrl course" in text and "python -m boolrl workbook" in text
+    plan = text.split("## A two-session unit")[1].split("\n## ")[0]
+    assert "Algorithm 1" in plan and re.search(r"\b5\b", plan) and re.search(r"\b6\b", plan), \
+        "the two-session plan must keep Algorithm 1 (chapters 5–6)"
+    projects = text.split("## Open-ended projects")[1].split("\n## ")[0]
+    assert projects.count("**Rubric") >= 3, "one open-ended project with a rubric per part"
+
+
+def test_runtime_helpers_read_one_measurement():
+    data = book.load_runtimes(BOOK)
+    for stem, entry in data["chapters"].items():
+        assert entry["seconds"] > 0, stem
+    md = book.say_runtime(CHAPTERS[0].stem, book_dir=BOOK)
+    seconds = data["chapters"][CHAPTERS[0].stem]["seconds"]
+    assert f"about {max(1, round(seconds))} s" in md.data
+
+
+def test_replace_between_markers_rejects_missing_markers():
+    with pytest.raises(book.BookError, match="expected one"):
+        book.replace_between_markers("no markers here", book.RUNTIME_MARKERS, "x")
+
+
+# ------------------------------------------------------------------------ the index
+def test_index_links_every_chapter():
+    toc = yaml.safe_load((ROOT / "_toc.yml").read_text())
+    chapters = [c["file"].split("/")[-1] for part in toc["parts"] for c in part["chapters"]
+                if re.match(r"\d\d_", c["file"].split("/")[-1])]
+    text = "\n".join(_src(c) for c in _nb(BOOK / "index.ipynb")["cells"] if c["cell_type"] == "markdown")
+    missing = [c for c in chapters if f"]({c}.ipynb)" not in text]
+    assert not missing, f"the index does not link {missing}"
