@@ -278,7 +278,12 @@ def test_chapter_header_prints_its_measured_run_time(path):
     typed = [i for i, c in enumerate(cells) if c["cell_type"] == "markdown"
              and re.search(r"runs top to bottom in about|run time", _src(c), re.I)]
     assert not typed, f"cells {typed} type a run time; the say_runtime cell prints it"
-    assert path.stem in book.load_runtimes(BOOK)["chapters"], f"{path.stem} missing from book/_data/runtimes.json"
+    data = book.load_runtimes(BOOK)
+    assert path.stem in data["chapters"], f"{path.stem} missing from book/_data/runtimes.json"
+    printed = [o["data"]["text/markdown"] for c in cells[:3] if call in _src(c)
+               for o in c.get("outputs", []) if "text/markdown" in o.get("data", {})]
+    assert printed == [book.runtime_sentence(path.stem, data)], \
+        "the committed header does not print runtimes.json's measurement: `python -m boolrl.book runtimes --save`"
 
 
 def test_teaching_tables_are_what_the_generator_writes():

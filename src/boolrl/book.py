@@ -36,6 +36,7 @@ from typing import Any
 __all__ = [
     "say",
     "say_runtime",
+    "runtime_sentence",
     "measure_runtimes",
     "load_runtimes",
     "runtime_table",
@@ -83,8 +84,9 @@ def say(template: str, **values: Any):
     Returns
     -------
     IPython.display.Markdown
-        The sentence (already displayed; end the cell with ``;`` or assign it to avoid
-        a second copy as the cell's result).
+        The sentence (already displayed). Assign it, ``_ = say(...)``, when the call ends
+        a cell, or the cell shows it twice; a trailing ``;`` is not enough under nbval,
+        which re-runs cells without the history IPython reads the ``;`` from.
     """
     from IPython.display import Markdown, display
 
@@ -202,6 +204,9 @@ def measure_runtimes(chapters: Sequence[str] | None = None, *, book_dir: str | o
     }
     out_path.parent.mkdir(parents=True, exist_ok=True)
     out_path.write_text(json.dumps(data, indent=2) + "\n")
+    if save:
+        for name in names:
+            _refresh_runtime_output(paths[name], data)
     return data
 
 
@@ -230,6 +235,22 @@ def _seconds_text(seconds: float) -> str:
     return f"{max(1, round(seconds))} s"
 
 
+def runtime_sentence(chapter: str, data: dict) -> str:
+    """The Markdown sentence a chapter's header prints about its run time, from ``data``
+    (the contents of ``runtimes.json``)."""
+    entry = data.get("chapters", {}).get(chapter)
+    if entry is None:
+        return "*This notebook's run time has not been measured yet (`python -m boolrl.book runtimes`).*"
+    cpu = entry.get("kernel_cpu_seconds")
+    load = entry.get("load_before")
+    return ("*The notebook runs top to bottom in about {t} on {cores} cores{cpu} (one measurement, {when}, with"
+            " one BLAS thread, kernel start-up included{load}).*").format(
+        t=_seconds_text(entry["seconds"]), cores=data.get("cores", "?"),
+        cpu="" if cpu is None else f", {_seconds_text(cpu)} of it computing in the kernel",
+        when=str(data.get("measured", "?"))[:10],
+        load="" if load is None else f"; the machine was shared, load average {load:.1f}")
+
+
 def say_runtime(chapter: str, book_dir: str | os.PathLike | None = None):
     """Display the chapter's measured run time (a header cell calls this).
 
@@ -246,17 +267,23 @@ def say_runtime(chapter: str, book_dir: str | os.PathLike | None = None):
         data = load_runtimes(book_dir)
     except BookError:
         data = {"chapters": {}}
-    entry = data["chapters"].get(chapter)
-    if entry is None:
-        return say("*This notebook's run time has not been measured yet (`python -m boolrl.book runtimes`).*")
-    cpu = entry.get("kernel_cpu_seconds")
-    load = entry.get("load_before")
-    return say("*The notebook runs top to bottom in about {t} on {cores} cores{cpu} (one measurement, {when}, with"
-               " one BLAS thread, kernel start-up included{load}).*",
-               t=_seconds_text(entry["seconds"]), cores=data.get("cores", "?"),
-               cpu="" if cpu is None else f", {_seconds_text(cpu)} of it computing in the kernel",
-               when=str(data.get("measured", "?"))[:10],
-               load="" if load is None else f"; the machine was shared, load average {load:.1f}")
+    # The sentence holds braces of its own only through its values, so it is passed as a value.
+    return say("{sentence}", sentence=runtime_sentence(chapter, data))
+
+
+def _refresh_runtime_output(path: Path, data: dict) -> None:
+    """Rewrite the output of a saved chapter's ``say_runtime`` cell from ``data``: the chapter
+    ran before its own measurement was written, so its header printed the previous one."""
+    import nbformat
+
+    nb = nbformat.read(path, as_version=4)
+    sentence = runtime_sentence(path.stem, data)
+    for cell in nb["cells"]:
+        if cell["cell_type"] == "code" and f'say_runtime("{path.stem}")' in "".join(cell["source"]):
+            for out in cell.get("outputs", []):
+                if "text/markdown" in out.get("data", {}):
+                    out["data"]["text/markdown"] = sentence
+    nbformat.write(nb, path)
 
 
 def _chapter_title(nb: dict) -> str:
