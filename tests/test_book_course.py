@@ -280,7 +280,7 @@ def test_chapter_header_prints_its_measured_run_time(path):
     assert not typed, f"cells {typed} type a run time; the say_runtime cell prints it"
     data = book.load_runtimes(BOOK)
     assert path.stem in data["chapters"], f"{path.stem} missing from book/_data/runtimes.json"
-    printed = [o["data"]["text/markdown"] for c in cells[:3] if call in _src(c)
+    printed = ["".join(o["data"]["text/markdown"]) for c in cells[:3] if call in _src(c)
                for o in c.get("outputs", []) if "text/markdown" in o.get("data", {})]
     assert printed == [book.runtime_sentence(path.stem, data)], \
         "the committed header does not print runtimes.json's measurement: `python -m boolrl.book runtimes --save`"
