@@ -9,6 +9,7 @@ teacher page's generated tables equal to what :mod:`boolrl.book` generates now.
 
 from __future__ import annotations
 
+import ast
 import json
 import re
 from pathlib import Path
@@ -239,13 +240,50 @@ def _visible_texts(paths) -> list[tuple[str, str]]:
     return seen
 
 
+def _literal_answer(source: str, number: str):
+    """The value a solution assigns to ``answer_N_k``, when it is a literal (else None)."""
+    name = f"answer_{number.replace('.', '_')}"
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == name for t in node.targets):
+            try:
+                return ast.literal_eval(node.value)
+            except ValueError:
+                return None
+    return None
+
+
+def _gives_away(answer, text: str) -> bool:
+    """Whether ``text`` states a literal answer: the string itself, every cell of a list of
+    cells, or the value's repr."""
+    if isinstance(answer, str):
+        return len(answer) >= 4 and answer in text
+    if isinstance(answer, (list, tuple)) and len(answer) >= 2 and all(
+            isinstance(c, tuple) and len(c) == 2 and all(isinstance(x, int) for x in c) for c in answer):
+        return all(f"({r}, {c})" in text for r, c in answer)
+    return answer is not None and len(repr(answer)) >= 8 and repr(answer) in text
+
+
 @pytest.mark.parametrize("path, nb, number, roles", EXERCISES, ids=EX_IDS)
 def test_no_visible_cell_gives_a_solution_away(path, nb, number, roles):
-    printed = "\n".join(_output_texts(nb["cells"][roles["solution"]]))
+    solution = nb["cells"][roles["solution"]]
+    printed = "\n".join(_output_texts(solution))
     answers = [line.strip() for line in printed.splitlines()
                if len(line.strip()) >= 8 and not line.strip().startswith(("✔", "<"))]
-    leaks = [(where, a) for a in answers for where, text in _visible_texts(NOTEBOOKS) if a in text]
+    visible = _visible_texts(NOTEBOOKS)
+    leaks = [(where, a) for a in answers for where, text in visible if a in text]
     assert not leaks, f"what solution {number} prints is visible elsewhere: {leaks}"
+    answer = _literal_answer(_src(solution), number)
+    stated = [where for where, text in visible if _gives_away(answer, text)]
+    assert not stated, f"the answer of Exercise {number}, {answer!r}, is stated in {stated}"
+
+
+def test_the_give_away_detector():
+    assert _gives_away([(3, 3), (3, 5)], "for (3, 3) and (3, 5), whose labels differ in one bit")
+    assert not _gives_away([(3, 3), (3, 5)], "the centre (3, 3) of the top-left room")
+    assert _gives_away("centres & ~top & ~left", "try centres & ~top & ~left")
+    assert _gives_away([True, False, True], "decisions: [True, False, True]")
+    assert _literal_answer("# Solution 9.9.\nanswer_9_9 = [(1, 2)]\nex.check(answer_9_9)", "9.9") == [(1, 2)]
+    assert _literal_answer("answer_9_9 = f(x)", "9.9") is None
 
 
 def test_no_unlabelled_solution_cells():
@@ -344,3 +382,35 @@ def test_index_links_every_chapter():
     text = "\n".join(_src(c) for c in _nb(BOOK / "index.ipynb")["cells"] if c["cell_type"] == "markdown")
     missing = [c for c in chapters if f"]({c}.ipynb)" not in text]
     assert not missing, f"the index does not link {missing}"
+
+
+# ------------------------------------------------------------------------ the measuring machinery itself
+@pytest.mark.slow
+def test_measure_runtimes_runs_a_chapter_in_a_fresh_kernel_and_refreshes_its_header(tmp_path):
+    import nbformat
+    from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+
+    def notebook(cells):
+        nb = new_notebook(cells=cells)
+        nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+        return nb
+
+    nbformat.write(notebook([new_markdown_cell("# Index\n\n[1. A chapter](01_a_chapter.ipynb)")]),
+                   tmp_path / "index.ipynb")
+    chapter = tmp_path / "01_a_chapter.ipynb"
+    nbformat.write(notebook([
+        new_markdown_cell("# 1. A chapter\n\n*Reading time: about 5 minutes, plus 5 minutes for the exercises.*"),
+        new_code_cell('from boolrl.book import say_runtime\nsay_runtime("01_a_chapter", book_dir=".");'),
+        new_code_cell("import os\nprint(os.environ['OPENBLAS_NUM_THREADS'])"),
+    ]), chapter)
+    data = book.measure_runtimes(book_dir=tmp_path, save=True)
+    entry = data["chapters"]["01_a_chapter"]
+    assert entry["seconds"] > 0 and set(entry) >= {"seconds", "kernel_cpu_seconds", "load_before"}
+    assert book.load_runtimes(tmp_path) == data
+    saved = nbformat.read(chapter, as_version=4)
+    assert saved.cells[2].outputs[0]["text"].strip() == "1", "the kernel runs with one BLAS thread"
+    header = "".join(saved.cells[1].outputs[0]["data"]["text/markdown"])
+    assert header == book.runtime_sentence("01_a_chapter", data), "the header prints the new measurement"
+    assert "| 1. A chapter | 5 min | 5 min |" in book.runtime_table(tmp_path)
+    with pytest.raises(book.BookError, match="no such chapter"):
+        book.measure_runtimes(["02_missing"], book_dir=tmp_path)

@@ -279,7 +279,7 @@ def _refresh_runtime_output(path: Path, data: dict) -> None:
     nb = nbformat.read(path, as_version=4)
     sentence = runtime_sentence(path.stem, data)
     for cell in nb["cells"]:
-        if cell["cell_type"] == "code" and f'say_runtime("{path.stem}")' in "".join(cell["source"]):
+        if cell["cell_type"] == "code" and f'say_runtime("{path.stem}"' in "".join(cell["source"]):
             for out in cell.get("outputs", []):
                 if "text/markdown" in out.get("data", {}):
                     out["data"]["text/markdown"] = sentence
