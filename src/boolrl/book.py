@@ -105,7 +105,9 @@ def _book_dir(book_dir: str | os.PathLike | None = None) -> Path:
         return Path(book_dir)
     cwd = Path.cwd()
     for candidate in (cwd, cwd / "book", Path(__file__).resolve().parents[2] / "book"):
-        if (candidate / "index.ipynb").exists() and any(candidate.glob("0*_*.ipynb")):
+        # A book folder, or a copy of its chapters with the measurement (e.g. a workbook).
+        if any(candidate.glob("[0-9][0-9]_*.ipynb")) and (
+                (candidate / "index.ipynb").exists() or (candidate / "_data" / "runtimes.json").exists()):
             return candidate
     raise BookError(f"cannot find the book folder from {cwd}; pass book_dir")
 
