@@ -31,7 +31,10 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from IPython.display import Markdown
 
 __all__ = [
     "say",
@@ -70,7 +73,7 @@ class BookError(ValueError):
 # ---------------------------------------------------------------------------------------
 # Numbers in prose
 # ---------------------------------------------------------------------------------------
-def say(template: str, **values: Any):
+def say(template: str, **values: Any) -> "Markdown":
     """Display ``template.format(**values)`` as Markdown and return it.
 
     Parameters
@@ -253,7 +256,7 @@ def runtime_sentence(chapter: str, data: dict) -> str:
         load="" if load is None else f"; the machine was shared, load average {load:.1f}")
 
 
-def say_runtime(chapter: str, book_dir: str | os.PathLike | None = None):
+def say_runtime(chapter: str, book_dir: str | os.PathLike | None = None) -> "Markdown":
     """Display the chapter's measured run time (a header cell calls this).
 
     Parameters
