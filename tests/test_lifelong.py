@@ -6,15 +6,14 @@ import numpy as np
 import pytest
 
 from boolrl import FourRooms, Task, evaluate, solve_evf, solve_q
+from boolrl import SkillLibrary
+from boolrl.experiments import rollout_returns, zeroshot_experiment
 from boolrl.lifelong import (
-    SkillLibrary,
     few_shot_init,
     make_distribution,
     plan_lifelong,
-    rollout_returns,
     run_lifelong,
     run_maxqinit,
-    zeroshot_experiment,
 )
 
 # A small world (one room with an inner wall, 6 goals) keeps end-to-end runs fast.
@@ -106,13 +105,17 @@ def test_rollout_returns_agree_with_exact_evaluation():
 
 def test_zeroshot_experiment_composed_equals_optimal_without_slips(small):
     out = zeroshot_experiment(small, tasks=6, seed=2, episodes=200)
-    assert len(out["tasks"]) == 6 and all(s > 0 for s in out["base_samples"])
-    for row in out["tasks"]:
-        assert abs(row["composed"] - row["optimal"]) < 1e-9
+    assert len(out.tasks) == 6 and all(s > 0 for s in out.base_samples)
+    for row in out.tasks:
+        assert abs(row.composed - row.optimal) < 1e-9
     slip = zeroshot_experiment(FourRooms(layout=SMALL, goals=SMALL_GOALS, slip_prob=0.3), tasks=6, seed=2, episodes=200)
-    assert slip["base_samples"] == [0, 0, 0]
-    for row in slip["tasks"]:
-        assert row["composed"] <= row["optimal"] + 1e-9
+    assert slip.base_samples == (0, 0, 0)
+    for row in slip.tasks:
+        assert row.composed <= row.optimal + 1e-9
+    assert slip.to_json()["tasks"][0] == {"task": slip.tasks[0].task, "expression": slip.tasks[0].expression,
+                                          "optimal": slip.tasks[0].optimal, "composed": slip.tasks[0].composed,
+                                          "optimal_mc": slip.tasks[0].optimal_mc,
+                                          "composed_mc": slip.tasks[0].composed_mc}
 
 
 def test_bad_arguments(small):

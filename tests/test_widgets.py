@@ -55,12 +55,12 @@ def _assert_exact(env, composed, task, view):
 
 
 def test_default_library_is_the_exact_base_tasks(env, library, bases):
-    assert library.names == tuple("ABCDEF")
+    assert library.names == list("ABCDEF")
     for name, task in bases.items():
         assert library.tasks[name] == task
         np.testing.assert_allclose(library.evfs[name].values, boolrl.solve_evf(env, task).values, atol=1e-12)
         # bounds from the library itself: Q̄_MAX = OR of the base tasks = the exact Q̄*_MAX here
-        np.testing.assert_allclose(library.evfs[name].upper, boolrl.solve_evf(env, task).upper, atol=1e-12)
+        np.testing.assert_allclose(library.bounded_evfs()[name].upper, boolrl.solve_evf(env, task).upper, atol=1e-12)
 
 
 def test_toggler_dom_contract(env, toggler):
@@ -118,7 +118,7 @@ def test_toggler_empty_target(env, toggler):
 
 
 def test_toggler_shows_why_a_target_is_not_solvable(env, bases):
-    lib = Wd.Library({n: boolrl.solve_evf(env, t) for n, t in list(bases.items())[:2]}, env)
+    lib = boolrl.SkillLibrary.from_evfs({n: boolrl.solve_evf(env, t) for n, t in list(bases.items())[:2]}, env)
     tog = Wd.GoalToggler(lib)
     target = boolrl.Task.from_goals(env.goals, [(1, 1)])  # label 1: desired by neither A nor B
     tog.set_task(target)

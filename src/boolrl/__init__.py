@@ -22,15 +22,14 @@ from .learning import (
     q_learning_reference,
     run_seeds,
 )
+from .library import LibraryError, SkillLibrary, Solvability, library_evfs, solvable
+from .lifelong import run_lifelong, run_maxqinit
 from .logic import (
     BooleanTable,
     LogicError,
     ParseError,
-    Solvability,
     compose,
-    library_evfs,
     parse,
-    solvable,
     sop,
     table1,
     to_latex,
@@ -84,4 +83,5 @@ __all__ = [
     "UntilClose", "Budget", "UntilGreedyOptimal", "GOQLResult", "QResult", "LearningError",
     "parse", "compose", "sop", "solvable", "Solvability", "library_evfs", "to_text", "to_latex",
     "table1", "BooleanTable", "ParseError", "LogicError",
+    "SkillLibrary", "LibraryError", "run_lifelong", "run_maxqinit",
 ]

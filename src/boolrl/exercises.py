@@ -680,7 +680,8 @@ def check_wrong_goals(answer: Any, expression: str, learned: Mapping[str, Task],
     learned : mapping of name → Task
     env : FourRooms, optional
     """
-    from .logic import compose, library_evfs  # lazy: see the note above chapter 4
+    from .library import library_evfs  # lazy: see the note above chapter 4
+    from .logic import compose
 
     name = "check_wrong_goals"
     env = _world(env)

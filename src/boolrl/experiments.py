@@ -4,7 +4,8 @@
 functions (see :mod:`boolrl.cli`); a notebook can call them too.
 
 * :func:`lifelong_result` — Algorithm 1 (or the MaxQInit baseline) over a distribution.
-* :func:`zeroshot_result` — Figure 2: composed vs optimal returns after the base tasks.
+* :func:`zeroshot_experiment` — Figure 2: composed vs optimal returns after the base tasks,
+  as a :class:`ZeroShotResult` read by attribute; :func:`zeroshot_result` is its JSON.
 * :func:`reproduce` — both figures at the paper's scale (25 runs × 50 tasks, three
   distributions and the baseline, which also meets D_worst's tasks; 50 zero-shot tasks
   at slips 0, 0.1, 0.2, 0.3).
@@ -13,16 +14,33 @@ functions (see :mod:`boolrl.cli`); a notebook can call them too.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .lifelong import run_lifelong, run_maxqinit, zeroshot_experiment
+from .learning import goql, sample_next, successor_table
+from .library import LibraryError, SkillLibrary
+from .lifelong import default_stop, run_lifelong, run_maxqinit, run_seed
+from .logic import products_text
+from .planning import evaluate, solve_evf, solve_q
+from .tasks import Task, base_tasks
 from .world import FourRooms
 
-__all__ = ["lifelong_result", "zeroshot_result", "reproduce", "summarise_lifelong", "FIGURE2_SLIPS"]
+__all__ = [
+    "lifelong_result",
+    "zeroshot_experiment",
+    "zeroshot_result",
+    "ZeroShotResult",
+    "ZeroShotTask",
+    "rollout_returns",
+    "reproduce",
+    "summarise_lifelong",
+    "FIGURE2_SLIPS",
+]
 
 #: Slip probabilities of Figure 2 (the paper's is 0; the others go beyond it).
 FIGURE2_SLIPS = (0.0, 0.1, 0.2, 0.3)
@@ -57,11 +75,136 @@ def summarise_lifelong(result: dict) -> dict:
             "samples_mean": float(total.mean()), "samples_std": float(total.std())}
 
 
+# ---------------------------------------------------------------------------------------
+# Zero-shot composition after the base tasks (the paper's Figure 2)
+# ---------------------------------------------------------------------------------------
+def rollout_returns(env: FourRooms, task: Task, policy: np.ndarray, episodes: int,
+                    rng: np.random.Generator) -> np.ndarray:
+    """Discounted returns of ``episodes`` simulated episodes from uniform random starts, shape (episodes,).
+
+    All episodes advance together, sampled from the exact tabular model; an episode ends
+    when the policy chooses STAY on a goal or after ``env.max_steps`` steps.
+    """
+    model = env.model
+    succ, cum = successor_table(model)
+    policy = np.asarray(policy)
+    s = rng.integers(env.n_states, size=episodes)
+    ret = np.zeros(episodes)
+    alive = np.ones(episodes, dtype=bool)
+    reward = model.reward(task)
+    for step in range(env.max_steps):
+        a = policy[s]
+        ret += alive * (env.gamma ** step) * reward[s, a]
+        alive &= ~model.terminal[s, a]
+        if not alive.any():
+            break
+        s = np.where(alive, sample_next(succ, cum, s, a, rng.random(episodes)), s)
+    return ret
+
+
+@dataclass(frozen=True)
+class ZeroShotTask:
+    """One random task of Figure 2, composed zero-shot and compared with the optimal policy.
+
+    Attributes
+    ----------
+    task : str
+        The goal bits, ``"0"``/``"1"`` per goal.
+    expression : str
+        Its sum of products over the base tasks ``A``, ``B``, ….
+    optimal, composed : float
+        Exact expected discounted return of the optimal and the composed greedy policy,
+        averaged over start states.
+    optimal_mc, composed_mc : float
+        The same measured as the paper did: mean return of simulated episodes from random starts.
+    """
+
+    task: str
+    expression: str
+    optimal: float
+    composed: float
+    optimal_mc: float
+    composed_mc: float
+
+
+@dataclass(frozen=True)
+class ZeroShotResult:
+    """Figure 2's data for one slip probability.
+
+    Attributes
+    ----------
+    slip_prob : float
+    base_samples : tuple of int
+        Samples spent learning each base task (0 when planned exactly).
+    tasks : tuple of ZeroShotTask
+    """
+
+    slip_prob: float
+    base_samples: tuple[int, ...]
+    tasks: tuple[ZeroShotTask, ...]
+
+    def to_json(self) -> dict:
+        """``{"slip_prob", "base_samples", "tasks": [{"task", "expression", "optimal", ...}, ...]}``."""
+        return {"slip_prob": self.slip_prob, "base_samples": list(self.base_samples),
+                "tasks": [dataclasses.asdict(row) for row in self.tasks]}
+
+
+def zeroshot_experiment(
+    env: FourRooms,
+    *,
+    tasks: int = 50,
+    seed: int = 0,
+    episodes: int = 1000,
+    learn: bool | None = None,
+    epsilon: float = 0.5,
+    progress: bool | None = None,
+) -> ZeroShotResult:
+    """The paper's Figure 2: compose random tasks from the base tasks; compare with optimal.
+
+    The base tasks' EVFs are learned with GOQL (``learn=True``, the default in the
+    deterministic world) or taken from the exact planner (``learn=False``, the default
+    with slips, so that the gap measured is composition's alone and not learning error).
+    Each random task (uniform over all ``2^|G|`` tasks) is written as a sum of products
+    of the bases and composed zero-shot from their :class:`~boolrl.SkillLibrary`.
+    Monte Carlo returns use ``episodes`` simulated episodes per policy.
+    """
+    learn = env.slip_prob == 0 if learn is None else learn
+    bases = base_tasks(env.n_goals)
+    names = [chr(ord("A") + i) for i in range(len(bases))]
+    if learn:
+        stop, decay = default_stop(env)
+        res = goql(env, bases, runs=len(bases), seed=[run_seed(seed, i, 2) for i in range(len(bases))],
+                   epsilon=epsilon, stop=stop, alpha_decay=decay, progress=progress)
+        evfs, base_samples = res.evfs, [int(x) for x in res.samples]
+    else:
+        evfs, base_samples = [solve_evf(env, b) for b in bases], [0] * len(bases)
+    library = SkillLibrary.from_evfs(dict(zip(names, evfs)), env, dict(zip(names, bases)))
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(10**6,)))
+    rows = []
+    for _ in range(tasks):
+        task = Task(rng.random(env.n_goals) < 0.5)
+        check = library.solvable(task, symbolic=False)
+        if not check.ok:  # pragma: no cover — the base tasks span every task
+            raise LibraryError(f"the base tasks failed to express a task: {check.reason}")
+        composed = library.compose(check.products)
+        q_opt = solve_q(env, task)
+        opt_pol, comp_pol = q_opt.argmax(axis=1), composed.policy()
+        rows.append(ZeroShotTask(
+            task="".join("1" if b else "0" for b in task.bits),
+            expression=products_text(check.products),
+            optimal=float(evaluate(env, task, opt_pol).mean()),
+            composed=float(evaluate(env, task, comp_pol).mean()),
+            optimal_mc=float(rollout_returns(env, task, opt_pol, episodes, rng).mean()),
+            composed_mc=float(rollout_returns(env, task, comp_pol, episodes, rng).mean()),
+        ))
+    return ZeroShotResult(env.slip_prob, tuple(base_samples), tuple(rows))
+
+
 def zeroshot_result(*, tasks: int = 50, slip: float = 0.0, seed: int = 0, episodes: int = 1000,
                     progress: bool | None = None) -> dict:
-    """Figure 2's data for one slip probability (see :func:`boolrl.lifelong.zeroshot_experiment`)."""
+    """Figure 2's data for one slip probability as JSON (:meth:`ZeroShotResult.to_json`)."""
     return zeroshot_experiment(FourRooms(slip_prob=slip), tasks=tasks, seed=seed, episodes=episodes,
-                               progress=progress)
+                               progress=progress).to_json()
 
 
 def _write_csv(path: Path, header: list[str], rows: list[list[Any]]) -> None:

@@ -1,42 +1,36 @@
 """Lifelong transfer through composition (paper §4.2, Algorithm 1).
 
-A lifelong agent meets tasks one after another. It keeps a :class:`SkillLibrary` of the
-tasks it has learned (their vectors, names and learned EVFs). For each new task ``T`` it
-asks the sum-of-products method for an expression over the library; if the expression
-evaluates to ``T`` and every desired goal of ``T`` is desired by some learned task (so the
-library knows ``Q̄_MAX`` there, GUIDE §2), the task is solved zero-shot by composing
-EVFs. Otherwise it is learned with goal-oriented Q-learning and added to the library.
+A lifelong agent meets tasks one after another. It keeps a :class:`~boolrl.SkillLibrary`
+of the tasks it has learned (their vectors, names and learned EVFs). For each new task
+``T`` it asks the library whether ``T`` is solvable zero-shot
+(:meth:`~boolrl.SkillLibrary.solvable`: the sum of products over the library evaluates to
+``T`` and every desired goal of ``T`` is desired by some learned task, so the library
+knows ``Q̄_MAX`` there; see book/notation.md); if so the task is solved by composing
+EVFs, otherwise it is learned with goal-oriented Q-learning and added to the library.
 
-This module holds the library (with safe save/load), the paper's three task
-distributions, Algorithm 1 (:func:`run_lifelong`) and the MaxQInit baseline
-(:func:`run_maxqinit`).
+This module holds the paper's three task distributions, Algorithm 1's decisions
+(:func:`plan_lifelong`, one :class:`Decision` per task), Algorithm 1 itself
+(:func:`run_lifelong`) and the MaxQInit baseline (:func:`run_maxqinit`).
 """
 
 from __future__ import annotations
 
-import hashlib
-import io
-import json
-import os
-import tempfile
-import zipfile
 from collections.abc import Iterator
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, NamedTuple
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any
 
 import numpy as np
 
 from .evf import EVF
-from .learning import UntilClose, UntilGreedyOptimal, goql, maxq_init, q_learning, sample_next, successor_table
-from .logic import compose_products, library_evfs, products_text, solvable
-from .planning import evaluate, solve_evf, solve_q
+from .learning import UntilClose, UntilGreedyOptimal, goql, maxq_init, q_learning
+from .library import LibraryError, SkillLibrary, solvable
+from .logic import products_text
+from .planning import evaluate, solve_q
 from .tasks import Task, base_tasks
-from .world import FourRooms, WorldSpec
+from .world import FourRooms
 
 __all__ = [
-    "LibraryError",
-    "SkillLibrary",
     "TaskDistribution",
     "d_sampled",
     "d_best",
@@ -45,23 +39,15 @@ __all__ = [
     "DISTRIBUTIONS",
     "LifelongRun",
     "Decision",
-    "MASK",
+    "DecisionKind",
+    "MASK_TEXT",
     "plan_lifelong",
     "run_lifelong",
     "run_maxqinit",
     "few_shot_init",
     "default_stop",
-    "zeroshot_experiment",
-    "rollout_returns",
+    "run_seed",
 ]
-
-FORMAT = "boolrl-skill-library"
-FORMAT_VERSION = 1
-
-
-class LibraryError(ValueError):
-    """A skill library that cannot be built, saved or loaded as asked."""
-
 
 # ---------------------------------------------------------------------------------------
 # Task distributions (paper §4.2)
@@ -138,171 +124,6 @@ def make_distribution(name: str, n_goals: int, seed: int | np.random.SeedSequenc
 
 
 # ---------------------------------------------------------------------------------------
-# The skill library
-# ---------------------------------------------------------------------------------------
-def _spec_to_json(spec: WorldSpec) -> dict:
-    return {"layout": spec.layout, "goals": [list(g) for g in spec.goals],
-            "slip_prob": spec.slip_prob, "gamma": spec.gamma}
-
-
-def _digest(bits: np.ndarray, values: np.ndarray) -> str:
-    h = hashlib.sha256()
-    h.update(np.ascontiguousarray(bits, dtype=np.uint8).tobytes())
-    h.update(np.ascontiguousarray(values, dtype="<f8").tobytes())
-    return h.hexdigest()
-
-
-class SkillLibrary:
-    """The tasks a lifelong agent has learned: names, task vectors and learned EVFs.
-
-    Parameters
-    ----------
-    env : FourRooms
-        The world every skill belongs to; EVFs of other worlds are refused.
-    """
-
-    def __init__(self, env: FourRooms):
-        self.env = env
-        self.spec = env.spec_key
-        self._names: list[str] = []
-        self._tasks: list[Task] = []
-        self._evfs: list[EVF] = []
-
-    # contents -----------------------------------------------------------------------
-    def __len__(self) -> int:
-        return len(self._names)
-
-    @property
-    def names(self) -> list[str]:
-        return list(self._names)
-
-    @property
-    def tasks(self) -> dict[str, Task]:
-        """name → Task, in the order learned."""
-        return dict(zip(self._names, self._tasks))
-
-    @property
-    def evfs(self) -> dict[str, EVF]:
-        """name → learned EVF (as stored, without library bounds)."""
-        return dict(zip(self._names, self._evfs))
-
-    def next_name(self) -> str:
-        """``M0``, ``M1``, … — the default name of the next skill."""
-        return f"M{len(self)}"
-
-    def add(self, task: Task, evf: EVF, name: str | None = None) -> str:
-        """Add a learned skill; returns its name."""
-        name = self.next_name() if name is None else name
-        if not isinstance(name, str) or not name.isidentifier() or name.startswith("__"):
-            raise LibraryError(f"skill name {name!r} must be an identifier (letters, digits, _), not a dunder")
-        if name in self._names:
-            raise LibraryError(f"the library already has a skill called {name!r}")
-        if not isinstance(task, Task) or task.n_goals != len(self.spec.goals):
-            raise LibraryError(f"task must be a Task over the world's {len(self.spec.goals)} goals")
-        if not isinstance(evf, EVF) or evf.spec != self.spec:
-            raise LibraryError("the EVF belongs to a different world (map, goals, slips or γ)")
-        self._names.append(name)
-        self._tasks.append(task)
-        self._evfs.append(evf)
-        return name
-
-    def covered(self) -> np.ndarray:
-        """Bool (G,): the goals some learned task desires (where the library knows Q̄_MAX)."""
-        out = np.zeros(len(self.spec.goals), dtype=bool)
-        for t in self._tasks:
-            out |= t.bits
-        return out
-
-    # persistence --------------------------------------------------------------------
-    def save(self, path: str | os.PathLike) -> Path:
-        """Write the library to ``path`` (a ``.npz`` holding the arrays and JSON metadata).
-
-        The file is written to a temporary name in the same folder and renamed over
-        ``path`` only when complete, so a crash never leaves a half-written library and
-        an existing file is replaced atomically. No pickles are used.
-        """
-        path = Path(path)
-        S, G, A = self.env.n_states, len(self.spec.goals), 5
-        values = np.stack([e.values for e in self._evfs]) if self._evfs else np.zeros((0, S, G, A))
-        bits = np.stack([t.bits for t in self._tasks]) if self._tasks else np.zeros((0, G), dtype=bool)
-        meta = {
-            "format": FORMAT,
-            "version": FORMAT_VERSION,
-            "world": _spec_to_json(self.spec),
-            "names": self._names,
-            "shape": list(values.shape),
-            "sha256": _digest(bits, values),
-        }
-        buf = io.BytesIO()
-        np.savez_compressed(buf, values=values.astype("<f8"), bits=bits.astype(np.uint8),
-                            meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(buf.getvalue())
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return path
-
-    @classmethod
-    def load(cls, path: str | os.PathLike, env: FourRooms) -> "SkillLibrary":
-        """Read a library saved by :meth:`save` for the world ``env``.
-
-        A truncated or corrupt file, a tampered array, an unknown format version or a
-        library of another world raises :class:`LibraryError`; nothing is changed.
-        """
-        path = Path(path)
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                names_in = set(z.files)
-                if not {"values", "bits", "meta"} <= names_in:
-                    raise LibraryError(f"{path} is not a boolrl skill library (missing arrays)")
-                meta = json.loads(bytes(z["meta"]).decode())
-                values = z["values"]
-                bits = z["bits"]
-        except LibraryError:
-            raise
-        except FileNotFoundError:
-            raise LibraryError(f"no library file at {path}") from None
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError, UnicodeDecodeError) as exc:
-            raise LibraryError(f"{path} is truncated or corrupt ({type(exc).__name__}: {exc})") from None
-
-        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-            raise LibraryError(f"{path} is not a boolrl skill library")
-        if meta.get("version") != FORMAT_VERSION:
-            raise LibraryError(f"{path} has format version {meta.get('version')!r}; this boolrl reads {FORMAT_VERSION}")
-        if meta.get("world") != _spec_to_json(env.spec_key):
-            raise LibraryError(f"{path} was saved for a different world (map, goals, slips or γ differ)")
-        names = meta.get("names")
-        K = len(names) if isinstance(names, list) else -1
-        S, G = env.n_states, env.n_goals
-        if values.shape != (K, S, G, 5) or bits.shape != (K, G) or list(values.shape) != meta.get("shape"):
-            raise LibraryError(f"{path} has arrays of the wrong shape for this world")
-        if _digest(bits, values) != meta.get("sha256"):
-            raise LibraryError(f"{path} has been modified: its checksum does not match")
-        if bits.dtype != np.uint8 or not np.isin(bits, (0, 1)).all():
-            raise LibraryError(f"{path} has a malformed task table")
-
-        lib = cls(env)
-        spec = env.spec_key
-        for name, b, v in zip(names, bits, values):
-            lib.add(Task(b.astype(bool)), EVF(v, spec), name=name)
-        return lib
-
-    def __repr__(self) -> str:
-        return f"SkillLibrary({len(self)} skills: {', '.join(self._names)})"
-
-
-
-
-
-# ---------------------------------------------------------------------------------------
 # Algorithm 1
 # ---------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
@@ -365,61 +186,87 @@ def default_stop(env: FourRooms) -> tuple:
     return UntilGreedyOptimal(every=500, tol=1e-2, max_samples=1_000_000, reference="planner"), 0.5
 
 
-class Decision(NamedTuple):
-    """Algorithm 1's decision for one task."""
+class DecisionKind(Enum):
+    """What Algorithm 1 does with a task."""
 
-    learn: bool  #: True: learn the task and add it to the library; False: compose it
-    label: str  #: the skill name it is stored under, or the expression it is composed by
-    products: Any = None  #: the sum of products it is composed by (composed tasks only)
+    LEARN = "learn"  #: learn it with GOQL and add it to the library
+    COMPOSE = "compose"  #: compose it zero-shot by a sum of products over the library
+    MASK = "mask"  #: compose it zero-shot as ``T[g] · Q̄_MAX(·, g, ·)`` (the coverage test)
 
 
-#: The label of a task composed by masking Q̄_MAX (``test="coverage"``).
-MASK = "mask: Q̄_MAX at the desired goals"
+#: How the CLI's JSON shows a task composed by masking Q̄_MAX (``test="coverage"``).
+MASK_TEXT = "mask: Q̄_MAX at the desired goals"
+
+
+@dataclass(frozen=True)
+class Decision:
+    """Algorithm 1's decision for one task.
+
+    Attributes
+    ----------
+    kind : DecisionKind
+    skill : str or None
+        For ``LEARN``: the name the learned skill is stored under.
+    expression : str or None
+        For ``COMPOSE``: the sum of products over the library, as text :func:`boolrl.parse` reads.
+    products : list of products or None
+        For ``COMPOSE``: the same sum of products as data (``[(name, positive), ...]`` per product).
+    """
+
+    kind: DecisionKind
+    skill: str | None = None
+    expression: str | None = None
+    products: Any = field(default=None, compare=False)
+
+    @property
+    def learn(self) -> bool:
+        """True when the task is learned (and added to the library)."""
+        return self.kind is DecisionKind.LEARN
+
+    @property
+    def text(self) -> str:
+        """One line for the CLI's JSON: the skill name, the expression, or :data:`MASK_TEXT`."""
+        if self.kind is DecisionKind.LEARN:
+            return self.skill  # type: ignore[return-value]
+        return self.expression if self.kind is DecisionKind.COMPOSE else MASK_TEXT  # type: ignore[return-value]
 
 
 def plan_lifelong(tasks: list[Task], names: list[str] | None = None, *,
                   minimise: bool = False, test: str = "sop") -> list[Decision]:
     """Algorithm 1's decisions for a sequence of tasks, one :class:`Decision` each.
 
+    Each task is put to :func:`boolrl.solvable` over the tasks learned before it.
     ``test="sop"`` (default) is the paper's: compose when the sum of products over the
-    learned tasks evaluates to the task *and* every desired goal is covered
-    (:func:`boolrl.solvable`). ``test="coverage"`` is the goal-set view (beyond the
-    paper; Terrés-Caballero & van Hoof 2026): since every task's EVF is ``Q̄_MAX`` masked
-    goal by goal, coverage alone suffices, and the task is composed as
-    ``T[g] · Q̄_MAX(·, g, ·)`` (label :data:`MASK`).
+    learned tasks evaluates to the task *and* every desired goal is covered.
+    ``test="coverage"`` is the goal-set view (beyond the paper; Terrés-Caballero & van
+    Hoof 2026): since every task's EVF is ``Q̄_MAX`` masked goal by goal, coverage alone
+    suffices, and the task is composed as ``T[g] · Q̄_MAX(·, g, ·)`` (kind ``MASK``).
 
     ``minimise=False`` (default) writes each composed task's sum of products with the
     fast greedy grouping: correct, though a few products longer than the minimum that
     :func:`boolrl.sop` finds by default, and many times cheaper over a lifetime.
 
-    Whether a task can be composed depends only on the task vectors already learned (the
-    sum of products and the coverage check of :func:`boolrl.solvable`), never on the
-    learned values, so the whole lifetime's decisions are known before any learning —
-    which lets :func:`run_lifelong` learn all of a batch of lifetimes' tasks in one
-    lockstep batch.
+    Whether a task can be composed depends only on the task vectors already learned,
+    never on the learned values, so the whole lifetime's decisions are known before any
+    learning — which lets :func:`run_lifelong` learn all of a batch of lifetimes' tasks in
+    one lockstep batch. Skills are named ``names[k]`` for the k-th task (default ``M0``,
+    ``M1``, … in the order learned, as :meth:`SkillLibrary.next_name` does).
     """
     if test not in ("sop", "coverage"):
         raise LibraryError(f"test must be 'sop' or 'coverage', got {test!r}")
     learned: dict[str, Task] = {}
-    covered = None
     out = []
     for i, task in enumerate(tasks):
-        if test == "coverage":
-            if covered is not None and not (task.bits & ~covered).any():
-                out.append(Decision(False, MASK))
-                continue
-            name = names[i] if names else f"M{len(learned)}"
-            learned[name] = task
-            covered = task.bits.copy() if covered is None else covered | task.bits
-            out.append(Decision(True, name))
-            continue
-        check = solvable(task, learned, minimise=minimise, symbolic=False)
-        if check.ok:
-            out.append(Decision(False, products_text(check.products), check.products))
+        check = solvable(task, learned, minimise=minimise, symbolic=False, test=test)
+        if check.ok and test == "coverage":
+            out.append(Decision(DecisionKind.MASK))
+        elif check.ok:
+            out.append(Decision(DecisionKind.COMPOSE, expression=products_text(check.products),
+                                products=check.products))
         else:
             name = names[i] if names else f"M{len(learned)}"
             learned[name] = task
-            out.append(Decision(True, name))
+            out.append(Decision(DecisionKind.LEARN, skill=name))
     return out
 
 
@@ -428,8 +275,9 @@ def few_shot_init(library: SkillLibrary, task: Task) -> tuple[np.ndarray, np.nda
 
     For every goal some learned task desires, the library knows ``Q̄_MAX(·, g, ·)`` (the
     OR of the library), and the task's EVF there is exactly ``r_T(g) · Q̄_MAX(·, g, ·)``
-    (GUIDE §2) — the composition restricted to the goals the library can express. Goals
-    no learned task desires start at 0 and are learned.
+    (see book/notation.md) — the composition restricted to the goals the library can
+    express (:meth:`SkillLibrary.masked`). Goals no learned task desires start at 0 and
+    are learned.
 
     Returns
     -------
@@ -437,16 +285,11 @@ def few_shot_init(library: SkillLibrary, task: Task) -> tuple[np.ndarray, np.nda
     known : ndarray of bool (G,)
         The covered goals, which the learner treats as already seen.
     """
-    if len(library) == 0:
-        S, G = library.env.n_states, library.env.n_goals
-        return np.zeros((S, G, 5)), np.zeros(G, dtype=bool)
-    upper = np.max(np.stack([e.values for e in library.evfs.values()]), axis=0)
-    covered = library.covered()
-    init = upper * (task.bits & covered)[None, :, None]
-    return init, covered
+    return library.masked(task), library.covered()
 
 
-def _run_seed(seed: int, run: int, *key: int) -> np.random.SeedSequence:
+def run_seed(seed: int, run: int, *key: int) -> np.random.SeedSequence:
+    """The seed of run ``run``'s stream ``key``: ``SeedSequence(seed, spawn_key=(run, *key))``."""
     return np.random.SeedSequence(seed, spawn_key=(run, *key))
 
 
@@ -468,7 +311,7 @@ def _lifetimes(env: FourRooms, distribution: str, runs: int, tasks: int, seed: i
     d_stop, d_decay = default_stop(env)
     stop = d_stop if stop is None else stop
     alpha_decay = d_decay if alpha_decay is None else alpha_decay
-    task_lists = [make_distribution(distribution, env.n_goals, _run_seed(seed, r, 0)).take(tasks) for r in range(runs)]
+    task_lists = [make_distribution(distribution, env.n_goals, run_seed(seed, r, 0)).take(tasks) for r in range(runs)]
     return stop, alpha_decay, task_lists
 
 
@@ -538,48 +381,42 @@ def run_lifelong(
             if few_shot:
                 init, known = few_shot_init(libraries[r], task_lists[r][t])
             else:
-                init, known = np.zeros((env.n_states, env.n_goals, 5)), np.zeros(env.n_goals, dtype=bool)
+                init = np.zeros((env.n_states, env.n_goals, env.model.n_actions))
+                known = np.zeros(env.n_goals, dtype=bool)
             inits.append(init)
             knowns.append(known)
         result = goql(
             env, [task_lists[r][t] for r, t in wave], runs=len(wave),
-            seed=[_run_seed(seed, r, 1, t) for r, t in wave], epsilon=epsilon, stop=stop,
+            seed=[run_seed(seed, r, 1, t) for r, t in wave], epsilon=epsilon, stop=stop,
             alpha_decay=alpha_decay, init=np.stack(inits), known_goals=np.stack(knowns), progress=progress,
         )
         for i, (r, t) in enumerate(wave):
             samples[r][t] = int(result.samples[i])
             learned_evf[(r, t)] = result.evfs[i]
             if few_shot:
-                libraries[r].add(task_lists[r][t], result.evfs[i], name=plans[r][t].label)
+                libraries[r].add(task_lists[r][t], result.evfs[i], name=plans[r][t].skill)
     if not few_shot:
         for r, t in jobs:
-            libraries[r].add(task_lists[r][t], learned_evf[(r, t)], name=plans[r][t].label)
+            libraries[r].add(task_lists[r][t], learned_evf[(r, t)], name=plans[r][t].skill)
 
     # Composition and evaluation phase: replay each lifetime with its final library; a
-    # composed task only ever uses skills learned before it.
+    # composed task only ever uses the skills learned before it (the library's first k).
     out, opt_cache = [], {}
     for r in range(runs):
-        lib, rets, opts = libraries[r], [], []
+        lib, rets, opts, k = libraries[r], [], [], 0
         for t, task in enumerate(task_lists[r]):
             decision = plans[r][t]
-            if decision.learn:
-                evf = learned_evf[(r, t)]
+            if decision.kind is DecisionKind.LEARN:
+                evf, k = learned_evf[(r, t)], k + 1
+            elif decision.kind is DecisionKind.MASK:
+                evf = EVF(lib.first(k).masked(task), env.spec_key)
             else:
-                so_far = library_evfs({n: e for n, e in lib.evfs.items() if n in _names_before(plans[r], t)})
-                if decision.label == MASK:
-                    upper = next(iter(so_far.values())).upper
-                    evf = EVF(upper * task.bits[None, :, None], env.spec_key)
-                else:
-                    evf = compose_products(decision.products, so_far)
+                evf = lib.first(k).compose(decision.products)
             rets.append(_mean_return(env, task, evf.policy()))
             opts.append(_optimal_return(env, task, opt_cache))
-        out.append(LifelongRun(task_lists[r], [d.learn for d in plans[r]], samples[r], [d.label for d in plans[r]],
+        out.append(LifelongRun(task_lists[r], [d.learn for d in plans[r]], samples[r], [d.text for d in plans[r]],
                                rets, opts, lib))
     return out
-
-
-def _names_before(plan: list[Decision], t: int) -> set[str]:
-    return {d.label for d in plan[:t] if d.learn}
 
 
 def run_maxqinit(
@@ -605,10 +442,10 @@ def run_maxqinit(
     qs: list[list[np.ndarray]] = [[] for _ in range(runs)]
     samples = [[0] * tasks for _ in range(runs)]
     for t in range(tasks):
-        inits = [maxq_init(qs[r]) if qs[r] else np.zeros((env.n_states, 5)) for r in range(runs)]
+        inits = [maxq_init(qs[r]) if qs[r] else np.zeros((env.n_states, env.model.n_actions)) for r in range(runs)]
         result = q_learning(
             env, [task_lists[r][t] for r in range(runs)], runs=runs,
-            seed=[_run_seed(seed, r, 1, t) for r in range(runs)], epsilon=epsilon, stop=stop,
+            seed=[run_seed(seed, r, 1, t) for r in range(runs)], epsilon=epsilon, stop=stop,
             alpha_decay=alpha_decay, init=np.stack(inits), progress=progress,
         )
         for r in range(runs):
@@ -620,89 +457,3 @@ def run_maxqinit(
         opts = [_optimal_return(env, task, opt_cache) for task in task_lists[r]]
         out.append(LifelongRun(task_lists[r], [True] * tasks, samples[r], [""] * tasks, rets, opts, None))
     return out
-
-
-# ---------------------------------------------------------------------------------------
-# Zero-shot composition after the base tasks (the paper's Figure 2)
-# ---------------------------------------------------------------------------------------
-def rollout_returns(env: FourRooms, task: Task, policy: np.ndarray, episodes: int,
-                    rng: np.random.Generator) -> np.ndarray:
-    """Discounted returns of ``episodes`` simulated episodes from uniform random starts, shape (episodes,).
-
-    All episodes advance together, sampled from the exact tabular model; an episode ends
-    when the policy chooses STAY on a goal or after ``env.max_steps`` steps.
-    """
-    model = env.model
-    succ, cum = successor_table(model)
-    policy = np.asarray(policy)
-    s = rng.integers(env.n_states, size=episodes)
-    ret = np.zeros(episodes)
-    alive = np.ones(episodes, dtype=bool)
-    reward = model.reward(task)
-    for step in range(env.max_steps):
-        a = policy[s]
-        ret += alive * (env.gamma ** step) * reward[s, a]
-        alive &= ~model.terminal[s, a]
-        if not alive.any():
-            break
-        s = np.where(alive, sample_next(succ, cum, s, a, rng.random(episodes)), s)
-    return ret
-
-
-def zeroshot_experiment(
-    env: FourRooms,
-    *,
-    tasks: int = 50,
-    seed: int = 0,
-    episodes: int = 1000,
-    learn: bool | None = None,
-    epsilon: float = 0.5,
-    progress: bool | None = None,
-) -> dict:
-    """The paper's Figure 2: compose 50 random tasks from the six base tasks; compare with optimal.
-
-    The base tasks' EVFs are learned with GOQL (``learn=True``, the default in the
-    deterministic world) or taken from the exact planner (``learn=False``, the default
-    with slips, so that the gap measured is composition's alone and not learning error).
-    Each random task (uniform over all ``2^|G|`` tasks) is written as a sum of products
-    of the bases and composed zero-shot.
-
-    Returns
-    -------
-    dict with ``"tasks"``: a list of ``{"expression", "optimal", "composed"}`` (exact
-    expected discounted returns averaged over start states) plus ``"optimal_mc"`` and
-    ``"composed_mc"`` (mean return over ``episodes`` simulated episodes from random
-    starts, as the paper measured), and ``"base_samples"`` (samples spent learning the
-    bases, 0 when planned).
-    """
-    learn = env.slip_prob == 0 if learn is None else learn
-    bases = base_tasks(env.n_goals)
-    names = [chr(ord("A") + i) for i in range(len(bases))]
-    if learn:
-        stop, decay = default_stop(env)
-        res = goql(env, bases, runs=len(bases), seed=[_run_seed(seed, i, 2) for i in range(len(bases))],
-                   epsilon=epsilon, stop=stop, alpha_decay=decay, progress=progress)
-        evfs, base_samples = res.evfs, [int(x) for x in res.samples]
-    else:
-        evfs, base_samples = [solve_evf(env, b) for b in bases], [0] * len(bases)
-    library = library_evfs(dict(zip(names, evfs)))
-    learned_tasks = dict(zip(names, bases))
-    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(10**6,)))
-    rows = []
-    for _ in range(tasks):
-        task = Task(rng.random(env.n_goals) < 0.5)
-        check = solvable(task, learned_tasks, symbolic=False)
-        if not check.ok:  # pragma: no cover — the base tasks span every task
-            raise LibraryError(f"the base tasks failed to express a task: {check.reason}")
-        composed = compose_products(check.products, library)
-        q_opt = solve_q(env, task)
-        opt_pol, comp_pol = q_opt.argmax(axis=1), composed.policy()
-        rows.append({
-            "task": "".join("1" if b else "0" for b in task.bits),
-            "expression": products_text(check.products),
-            "optimal": float(evaluate(env, task, opt_pol).mean()),
-            "composed": float(evaluate(env, task, comp_pol).mean()),
-            "optimal_mc": float(rollout_returns(env, task, opt_pol, episodes, rng).mean()),
-            "composed_mc": float(rollout_returns(env, task, comp_pol, episodes, rng).mean()),
-        })
-    return {"slip_prob": env.slip_prob, "base_samples": base_samples, "tasks": rows}

@@ -14,12 +14,12 @@ learning — and redraws the composed value map and policy as a PNG rendered wit
 
 Each one is built in one line (``boolrl.widgets.GoalToggler()``) and defaults to the six
 base tasks of the 40-goal world (:func:`boolrl.base_tasks`), named ``A`` … ``F`` and
-solved exactly, with bounds taken from the library itself
-(:func:`boolrl.logic.library_evfs`). Each exposes ``.widget`` (the ipywidgets container)
-and displays itself in a notebook. The CSS classes (``boolrl-goal``, ``boolrl-valuemap``,
-``boolrl-expression``, ``boolrl-expr-input``, ``boolrl-expr-apply``, ``boolrl-error``,
-``boolrl-goal-toggler``, ``boolrl-expression-box``, ``boolrl-slip-slider``) are a contract
-with the browser test.
+solved exactly, in a :class:`boolrl.SkillLibrary` whose bounds are taken from the
+library itself (:meth:`~boolrl.SkillLibrary.bounded_evfs`). Each exposes ``.widget``
+(the ipywidgets container) and displays itself in a notebook. The CSS classes
+(``boolrl-goal``, ``boolrl-valuemap``, ``boolrl-expression``, ``boolrl-expr-input``,
+``boolrl-expr-apply``, ``boolrl-error``, ``boolrl-goal-toggler``, ``boolrl-expression-box``,
+``boolrl-slip-slider``) are a contract with the browser test.
 """
 
 from __future__ import annotations
@@ -36,15 +36,15 @@ import numpy as np
 import sympy
 
 from .evf import EVF
-from .logic import ParseError, compose, library_evfs, parse, solvable, sop, to_latex, to_text
+from .library import SkillLibrary
+from .logic import ParseError, parse, sop, to_latex, to_text
 from .planning import evaluate, solve_evf, solve_q
-from .plotting import PALETTE, ValueMap, returns_vs_slip, task_of, to_png
+from .plotting import PALETTE, ValueMap, returns_vs_slip, to_png
 from .tasks import Task, as_bits, base_tasks
 from .world import FourRooms
 
 __all__ = [
     "WidgetError",
-    "Library",
     "default_library",
     "GoalToggler",
     "ExpressionBox",
@@ -62,58 +62,7 @@ class WidgetError(ValueError):
     """A library or argument a widget cannot work with."""
 
 
-class Library:
-    """The skills a widget composes: named EVFs over one world, with their tasks.
-
-    Parameters
-    ----------
-    evfs : mapping of name → EVF
-        Names must be identifiers (they are the variables of the expressions). The EVFs
-        are re-bounded with :func:`boolrl.logic.library_evfs` (``Q̄_MAX`` = OR of the
-        library), so negation needs no oracle.
-    env : FourRooms, optional
-        The world; by default rebuilt from the EVFs' spec.
-    tasks : mapping of name → Task, optional
-        The task each EVF solves; by default read off the EVF (``Q̄(g, g, STAY) = r(g)``).
-    """
-
-    def __init__(self, evfs: Mapping[str, EVF], env: FourRooms | None = None,
-                 tasks: Mapping[str, Task] | None = None):
-        if not evfs:
-            raise WidgetError("the library is empty")
-        for name, evf in evfs.items():
-            if not isinstance(name, str) or not name.isidentifier():
-                raise WidgetError(f"library names must be identifiers, got {name!r}")
-            if not isinstance(evf, EVF):
-                raise WidgetError(f"library entry {name!r} is a {type(evf).__name__}, expected an EVF")
-        spec = next(iter(evfs.values())).spec
-        if env is None:
-            env = FourRooms(layout=spec.layout, goals=spec.goals, slip_prob=spec.slip_prob, gamma=spec.gamma)
-        if env.spec_key != spec:
-            raise WidgetError("the library's EVFs do not belong to the given world")
-        self.env = env
-        self.evfs: dict[str, EVF] = library_evfs(dict(evfs))
-        if tasks is None:
-            self.tasks = {name: Task(task_of(env, evf)) for name, evf in self.evfs.items()}
-        else:
-            if set(tasks) != set(evfs):
-                raise WidgetError("tasks must name the same skills as evfs")
-            self.tasks = {name: Task(as_bits(tasks[name], env.n_goals)) for name in evfs}
-        self.names = tuple(self.evfs)
-
-    def compose(self, expr: str | sympy.Basic) -> EVF:
-        """The library's EVFs composed by ``expr`` (``true``/``false`` give the bounds)."""
-        return compose(expr, self.evfs)
-
-    def task_of(self, expr: str | sympy.Basic) -> Task:
-        """The task ``expr`` denotes over the library's tasks."""
-        return compose(expr, self.tasks)
-
-    def __repr__(self) -> str:
-        return f"Library({', '.join(self.names)}; {self.env.n_goals} goals, slip {self.env.spec_key.slip_prob})"
-
-
-def default_library(env: FourRooms | None = None, names: Sequence[str] | None = None) -> Library:
+def default_library(env: FourRooms | None = None, names: Sequence[str] | None = None) -> SkillLibrary:
     """The base tasks of a world (:func:`boolrl.base_tasks`), solved exactly, named A, B, ….
 
     For the default 40-goal world these are the paper's six base tasks (Figure 1 (a)–(f)).
@@ -124,17 +73,23 @@ def default_library(env: FourRooms | None = None, names: Sequence[str] | None = 
     if len(names) != len(tasks):
         raise WidgetError(f"need {len(tasks)} names for the base tasks, got {len(names)}")
     evfs = {n: solve_evf(env, t) for n, t in zip(names, tasks)}
-    return Library(evfs, env, dict(zip(names, tasks)))
+    return SkillLibrary.from_evfs(evfs, env, dict(zip(names, tasks)))
 
 
-def _library(library: Library | Mapping[str, EVF] | None, env: FourRooms | None) -> Library:
+def _library(library: SkillLibrary | Mapping[str, EVF] | None, env: FourRooms | None) -> SkillLibrary:
+    """The library a widget composes: given, built from a mapping (names checked), or the default."""
     if library is None:
         return default_library(env)
-    if isinstance(library, Library):
-        if env is not None and env.spec_key != library.env.spec_key:
+    if isinstance(library, SkillLibrary):
+        if env is not None and env.spec_key != library.spec:
             raise WidgetError("the library belongs to another world")
+        if not len(library):
+            raise WidgetError("the library is empty")
         return library
-    return Library(library, env)
+    if not isinstance(library, Mapping):
+        raise WidgetError(f"library must be a SkillLibrary or a mapping of names to EVFs, "
+                          f"got {type(library).__name__}")
+    return SkillLibrary.from_evfs(library, env)
 
 
 class _Displayable:
@@ -207,7 +162,7 @@ class GoalToggler(_Displayable):
 
     Parameters
     ----------
-    library : Library, mapping of name → EVF, or None
+    library : SkillLibrary, mapping of name → EVF, or None
         The skills to compose; default :func:`default_library` (six base tasks, exact).
     env : FourRooms, optional
         The world (default: the library's).
@@ -220,7 +175,7 @@ class GoalToggler(_Displayable):
     buttons : list of ipywidgets.ToggleButton, one per goal in goal order (class ``boolrl-goal``)
     task : Task
         The current target task.
-    solvability : boolrl.logic.Solvability
+    solvability : boolrl.Solvability
     expression : sympy Boolean or None
         The sum of products over the library, or None when the target is not solvable.
     composed : EVF or None
@@ -231,7 +186,7 @@ class GoalToggler(_Displayable):
         ``""``, or why the target has no zero-shot solution (``solvability.reason``).
     """
 
-    def __init__(self, library: Library | Mapping[str, EVF] | None = None, env: FourRooms | None = None,
+    def __init__(self, library: SkillLibrary | Mapping[str, EVF] | None = None, env: FourRooms | None = None,
                  task: Any = None):
         self.library = _library(library, env)
         self.env = env = self.library.env
@@ -296,7 +251,7 @@ class GoalToggler(_Displayable):
             style = "primary" if b.value else ""
             if b.button_style != style:
                 b.button_style = style
-        self.solvability = sol = solvable(self.task, self.library.tasks)
+        self.solvability = sol = self.library.solvable(self.task)
         n = int(self.task.bits.sum())
         if sol.ok:
             self.expression = sol.expression
@@ -310,7 +265,7 @@ class GoalToggler(_Displayable):
             self.composed = None
             self.error = sol.reason or "not solvable zero-shot"
             self.expression_html.value = f"<b>No zero-shot composition.</b> {html.escape(self.error)}"
-            zeros = np.zeros((self.env.n_states, 5))
+            zeros = np.zeros((self.env.n_states, self.env.model.n_actions))
             self.image_bytes = self.view.show(zeros, task=self.task, title="not solvable zero-shot", arrows=False)
 
 
@@ -320,7 +275,7 @@ class ExpressionBox(_Displayable):
 
     Parameters
     ----------
-    library : Library, mapping of name → EVF, or None
+    library : SkillLibrary, mapping of name → EVF, or None
         Default :func:`default_library` (``A`` … ``F``).
     env : FourRooms, optional
     expression : str
@@ -342,7 +297,7 @@ class ExpressionBox(_Displayable):
         ``""`` when the last input was fine, else the message (a ParseError names the position).
     """
 
-    def __init__(self, library: Library | Mapping[str, EVF] | None = None, env: FourRooms | None = None,
+    def __init__(self, library: SkillLibrary | Mapping[str, EVF] | None = None, env: FourRooms | None = None,
                  expression: str | None = None):
         self.library = _library(library, env)
         self.env = self.library.env
@@ -379,12 +334,16 @@ class ExpressionBox(_Displayable):
         On an error, ``.error`` and the error line are set and everything else stays.
         """
         text = self.text.value if text is None else text
+        if not isinstance(text, str):  # programmatic input: an inline error, like any bad text
+            self._last_text = None
+            self._fail(f"expected text, got {type(text).__name__} {text!r:.60}", "", None)
+            return False
         if text == self._last_text and not force:
             return not self.error
         self._last_text = text
         try:
             expr = parse(text)
-            unknown = sorted(str(s) for s in expr.free_symbols if str(s) not in self.library.evfs)
+            unknown = sorted(str(s) for s in expr.free_symbols if str(s) not in self.library.names)
             if unknown:
                 raise WidgetError(f"unknown name{'s' if len(unknown) > 1 else ''} {', '.join(unknown)}; "
                                   f"the library has {', '.join(self.library.names)}")
@@ -491,7 +450,7 @@ class SlipSlider(_Displayable):
         slip = float(slip)
         if slip not in self.results:
             env = FourRooms(slip_prob=slip, gamma=self._gamma)
-            lib = library_evfs({n: solve_evf(env, t) for n, t in self._bases.items()})
+            lib = SkillLibrary.from_evfs({n: solve_evf(env, t) for n, t in self._bases.items()}, env, self._bases)
             opt, comp = [], []
             for task, expr in zip(self.tasks, self._expressions):
                 q_star = solve_q(env, task)
@@ -499,7 +458,7 @@ class SlipSlider(_Displayable):
                 if expr is None:
                     comp.append(np.nan)
                     continue
-                composed = compose(expr, lib)
+                composed = lib.compose(expr)
                 comp.append(evaluate(env, task, composed.policy()).mean())
             self.results[slip] = (np.array(opt), np.array(comp))
         return self.results[slip]

@@ -1,4 +1,4 @@
-"""Task distributions and the skill library's save/load (paper §4.2)."""
+"""The skill library: names, bounds, Algorithm 1's test, save/load; and the task distributions (paper §4.2)."""
 
 import json
 import zipfile
@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from boolrl import FourRooms, Task, base_tasks, solve_evf
-from boolrl.lifelong import LibraryError, SkillLibrary, d_best, d_sampled, d_worst, make_distribution
+from boolrl import LibraryError, SkillLibrary
+from boolrl.lifelong import d_best, d_sampled, d_worst, make_distribution
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +75,7 @@ def test_save_replaces_atomically_and_an_interrupted_save_keeps_the_old_file(env
     def crash(*a, **k):
         raise KeyboardInterrupt("power cut")
 
-    monkeypatch.setattr("boolrl.lifelong.os.replace", crash)
+    monkeypatch.setattr("boolrl.library_file.os.replace", crash)
     bigger = SkillLibrary.load(path, env)
     bigger.add(base_tasks(40)[3], solve_evf(env, base_tasks(40)[3]))
     with pytest.raises(KeyboardInterrupt):

@@ -1,0 +1,407 @@
+"""The skill library: what an agent has learned, and what it can therefore compose (paper §4.2).
+
+One class, :class:`SkillLibrary`, holds named skills of one world — each a task vector
+and the EVF learned for it — and answers every question a lifelong agent or a widget
+asks of them:
+
+* :meth:`SkillLibrary.bounded_evfs` — the EVFs with the bounds taken from the library
+  itself, without an oracle: ``Q̄_MAX`` := the OR of the library, ``Q̄_MIN`` := 0
+  (:meth:`~SkillLibrary.upper` is that ``Q̄_MAX``);
+* :meth:`SkillLibrary.covered` — the goals some skill desires, where ``Q̄_MAX`` is known;
+* :meth:`SkillLibrary.solvable` — Algorithm 1's test: can a task be composed zero-shot?
+* :meth:`SkillLibrary.compose` / :meth:`~SkillLibrary.task_of` — an expression over the
+  skills' names, evaluated on their EVFs or on their tasks;
+* :meth:`SkillLibrary.save` / :meth:`~SkillLibrary.load` — a checksummed file whose
+  every corrupt or crafted variant is refused (:mod:`boolrl.library_file`).
+
+Skill names are the variables of the expression language, so they are checked once, by
+that language's own rule, when a skill is added: an identifier of ASCII letters, digits
+and ``_``, not starting with ``__``, not a Python keyword and not a word of the language
+(``not``, ``and``, ``or``, ``true``, ``false``, ``True``, ``False``).
+
+The module-level :func:`library_evfs` and :func:`solvable` are the same code paths for a
+plain mapping of names to EVFs or to tasks.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import reduce
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import sympy
+
+from .evf import EVF, EVFError
+from .library_file import LibraryError, read_library, write_library
+from .logic import (
+    LogicError,
+    Product,
+    _check_library,
+    _check_name,
+    _conflict,
+    _pack,
+    _products_expr,
+    compose,
+    compose_products,
+    sum_of_products,
+)
+from .tasks import Task, as_bits
+from .world import STAY, FourRooms
+
+__all__ = [
+    "LibraryError",
+    "SkillLibrary",
+    "Solvability",
+    "library_evfs",
+    "solvable",
+    "check_skill_name",
+    "TESTS",
+]
+
+#: The two zero-shot tests: the paper's (sum of products and coverage), and the goal-set
+#: view's (coverage alone; beyond the paper).
+TESTS = ("sop", "coverage")
+
+
+def check_skill_name(name: object) -> str:
+    """``name`` if the expression language accepts it as a variable, else :class:`LibraryError`."""
+    try:
+        return _check_name(name)
+    except LogicError:
+        raise LibraryError(
+            f"skill name {name!r} must be an identifier usable in expressions: [A-Za-z_][A-Za-z0-9_]*, "
+            "not starting with '__', not a keyword (and, or, not, true, false, True, False, lambda, ...)"
+        ) from None
+
+
+# ---------------------------------------------------------------------------------------
+# Bounds without an oracle
+# ---------------------------------------------------------------------------------------
+def _bounded(items: list[tuple[str, EVF]]) -> tuple[dict[str, EVF], np.ndarray]:
+    """The EVFs re-bounded by the library (``Q̄_MAX`` = their OR, ``Q̄_MIN`` = 0), and ``Q̄_MAX``."""
+    upper = reduce(np.maximum, (e.values for _, e in items)).copy()
+    upper.setflags(write=False)
+    lower = np.zeros_like(upper)
+    lower.setflags(write=False)
+    return {name: EVF(e.values, e.spec, upper, lower) for name, e in items}, upper
+
+
+def library_evfs(evfs: Mapping[str, EVF]) -> dict[str, EVF]:
+    """The library's EVFs with bounds set without an oracle (see book/notation.md).
+
+    ``upper`` = ``Q̄_MAX`` := the element-wise max (OR) of the library's values: at any goal
+    ``g`` some learned task desires, that task's ``Q̄(·, g, ·)`` *is* the "reach ``g``" value
+    ``Q̄_MAX(·, g, ·)``, since ``Q̄_M(s, g, a) = r_M(g) · Q̄_MAX(s, g, a)``. At a goal no
+    learned task desires it is 0, which is why :func:`solvable` also checks coverage.
+    ``lower`` = ``Q̄_MIN`` := 0, the EVF of the task that desires nothing: rewards lie in
+    ``[0, r_MAX]`` and that task never earns any. :meth:`SkillLibrary.bounded_evfs` is the
+    same for a library.
+
+    Parameters
+    ----------
+    evfs : Mapping[str, EVF]
+        At least one EVF, all of one world; each values array has shape (S, G, A).
+
+    Returns
+    -------
+    dict[str, EVF]
+        Same names and values, all sharing one ``upper`` and one ``lower`` array (S, G, A).
+    """
+    if not isinstance(evfs, Mapping) or not evfs:
+        raise LogicError("library_evfs needs a non-empty mapping from names to EVFs")
+    items = list(evfs.items())
+    for name, e in items:
+        if not isinstance(e, EVF):
+            raise LogicError(f"library entry {name!r} is a {type(e).__name__}, not an EVF")
+        if e.spec != items[0][1].spec:
+            raise EVFError(f"library entry {name!r} belongs to a different world than {items[0][0]!r}")
+    return _bounded(items)[0]
+
+
+# ---------------------------------------------------------------------------------------
+# Algorithm 1's test
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Solvability:
+    """Whether a task can be solved zero-shot from a library, and why not.
+
+    Attributes
+    ----------
+    ok : bool
+        The test holds: compose ``expression`` over the library's EVFs (bounds from
+        :func:`library_evfs`) to solve the task — or, for the coverage test, mask
+        ``Q̄_MAX`` with the task.
+    expression : sympy Boolean or None
+        The sum of products from :func:`boolrl.sop`; present whenever the Boolean condition
+        holds, even if coverage fails (None for the coverage test).
+    reason : str or None
+        A sentence saying what failed (None when ok).
+    failure : None, "boolean" or "coverage"
+        Which condition failed; "boolean" when both do (the reason mentions both).
+    products : list of products or None
+        The same sum of products as plain data (:func:`boolrl.logic.sum_of_products`).
+    """
+
+    ok: bool
+    expression: sympy.logic.boolalg.Boolean | None
+    reason: str | None
+    failure: Literal["boolean", "coverage"] | None
+    products: list[Product] | None = field(default=None, compare=False)  # the expression as data
+
+
+def _covered(bits: np.ndarray, n_goals: int) -> np.ndarray:
+    """Bool (G,): the goals some row of ``bits`` (K, G) desires."""
+    return bits.any(axis=0) if len(bits) else np.zeros(n_goals, dtype=bool)
+
+
+def _sentence(text: str) -> str:
+    return text[0].upper() + text[1:] + "."
+
+
+def solvable(target: Task, learned: Mapping[str, Task], *, minimise: bool | None = None,
+             symbolic: bool = True, test: str = "sop") -> Solvability:
+    """Zero-shot solvability for a lifelong agent that does not know ``Q̄_MAX`` (Algorithm 1's test).
+
+    ``test="sop"`` (the paper's): (a) *Boolean*: :func:`boolrl.sop` finds an expression over
+    the learned tasks that equals the target; (b) *coverage*: every goal the target desires
+    is desired by some learned task, since ``Q̄_MAX`` is taken as the OR of the library and
+    is 0 (unknown) elsewhere. ``test="coverage"`` (the goal-set view, beyond the paper):
+    (b) alone, since every task's EVF is ``Q̄_MAX`` masked goal by goal; an empty library
+    has no ``Q̄_MAX`` to mask and solves nothing.
+
+    ``symbolic=False`` skips building the SymPy ``expression`` (``products`` is still
+    set), which is most of the cost in a lifelong agent's loop.
+    """
+    if test not in TESTS:
+        raise LibraryError(f"test must be 'sop' or 'coverage', got {test!r}")
+    names, bits = _check_library(target, learned)
+    uncovered = np.flatnonzero(target.bits & ~_covered(bits, target.n_goals))
+    cover_msg = None
+    if uncovered.size:
+        goals = ", ".join(f"g{g}" for g in uncovered[:8]) + (" …" if uncovered.size > 8 else "")
+        cover_msg = (f"the target desires {uncovered.size} goal{'s' if uncovered.size > 1 else ''} ({goals}) "
+                     "that no learned task desires, so the library's Q̄_MAX is unknown there")
+    if test == "coverage":
+        if not names:
+            return Solvability(False, None, "The library is empty: there is no Q̄_MAX to mask.", "coverage")
+        if cover_msg:
+            return Solvability(False, None, _sentence(cover_msg), "coverage")
+        return Solvability(True, None, None, None)
+    products = sum_of_products(target, learned, minimise=minimise)
+    expr = _products_expr(products) if symbolic and products is not None else None
+    if products is None:
+        g_on, g_off = _conflict(target, _pack(bits))  # type: ignore[misc]
+        reason = (f"goals g{g_on} and g{g_off} look the same to every learned task, but the target desires "
+                  f"g{g_on} and not g{g_off}, so no Boolean expression over the "
+                  f"{len(names)} learned task{'s' if len(names) != 1 else ''} gives it")
+        if cover_msg:
+            reason += "; also, " + cover_msg
+        return Solvability(False, None, _sentence(reason), "boolean")
+    if cover_msg:
+        return Solvability(False, expr, _sentence(cover_msg), "coverage", products)
+    return Solvability(True, expr, None, None, products)
+
+
+def _evf_task(env: FourRooms, evf: EVF) -> Task:
+    """The task an EVF solves, read off the EVF itself: ``Q̄(g, g, STAY) = r(g)``."""
+    g = np.arange(env.n_goals)
+    return Task(evf.values[env.model.goal_states, g, STAY] > 0.5)
+
+
+# ---------------------------------------------------------------------------------------
+# The library
+# ---------------------------------------------------------------------------------------
+class SkillLibrary:
+    """Named skills of one world — task vectors and their learned EVFs — and what they compose.
+
+    Parameters
+    ----------
+    env : FourRooms
+        The world every skill belongs to; EVFs of other worlds are refused.
+
+    Examples
+    --------
+    >>> import boolrl
+    >>> env = boolrl.FourRooms()
+    >>> lib = boolrl.SkillLibrary(env)
+    >>> for t in boolrl.base_tasks(env.n_goals)[:2]:
+    ...     _ = lib.add(t, boolrl.solve_evf(env, t))
+    >>> lib.names, lib.solvable(lib.task_of("M0 & ~M1")).ok
+    (['M0', 'M1'], True)
+    """
+
+    def __init__(self, env: FourRooms):
+        if not isinstance(env, FourRooms):
+            raise LibraryError(f"env must be a FourRooms world, got {type(env).__name__}")
+        self.env = env
+        self.spec = env.spec_key
+        self._names: list[str] = []
+        self._tasks: list[Task] = []
+        self._evfs: list[EVF] = []
+        self._bounds: tuple[dict[str, EVF], np.ndarray] | None = None  # cache of bounded_evfs()
+
+    @classmethod
+    def from_evfs(cls, evfs: Mapping[str, EVF], env: FourRooms | None = None,
+                  tasks: Mapping[str, Task] | None = None) -> "SkillLibrary":
+        """A library of given skills, in the mapping's order.
+
+        Parameters
+        ----------
+        evfs : mapping of name → EVF
+            At least one; names are checked by :func:`check_skill_name`.
+        env : FourRooms, optional
+            The world; by default rebuilt from the EVFs' spec.
+        tasks : mapping of name → Task (or bool vector (G,)), optional
+            The task each EVF solves; by default read off the EVF (``Q̄(g, g, STAY) = r(g)``).
+        """
+        if not isinstance(evfs, Mapping) or not evfs:
+            raise LibraryError("a library needs a non-empty mapping from names to EVFs")
+        for name, evf in evfs.items():
+            check_skill_name(name)
+            if not isinstance(evf, EVF):
+                raise LibraryError(f"library entry {name!r} is a {type(evf).__name__}, expected an EVF")
+        spec = next(iter(evfs.values())).spec
+        if env is None:
+            env = FourRooms(layout=spec.layout, goals=spec.goals, slip_prob=spec.slip_prob, gamma=spec.gamma)
+        if tasks is not None and (not isinstance(tasks, Mapping) or set(tasks) != set(evfs)):
+            raise LibraryError("tasks must name the same skills as evfs")
+        lib = cls(env)
+        for name, evf in evfs.items():
+            if evf.spec != lib.spec:
+                raise LibraryError(f"skill {name!r} belongs to a different world (map, goals, slips or γ)")
+            task = _evf_task(env, evf) if tasks is None else Task(as_bits(tasks[name], env.n_goals))
+            lib.add(task, evf, name=name)
+        return lib
+
+    # contents -----------------------------------------------------------------------
+    def __len__(self) -> int:
+        return len(self._names)
+
+    @property
+    def names(self) -> list[str]:
+        """The skills' names, in the order added."""
+        return list(self._names)
+
+    @property
+    def tasks(self) -> dict[str, Task]:
+        """name → Task, in the order added."""
+        return dict(zip(self._names, self._tasks))
+
+    @property
+    def evfs(self) -> dict[str, EVF]:
+        """name → learned EVF (as stored, without library bounds; see :meth:`bounded_evfs`)."""
+        return dict(zip(self._names, self._evfs))
+
+    def next_name(self) -> str:
+        """``M0``, ``M1``, … — the default name of the next skill."""
+        return f"M{len(self)}"
+
+    def add(self, task: Task, evf: EVF, name: str | None = None) -> str:
+        """Add a learned skill; returns its name (default :meth:`next_name`)."""
+        name = check_skill_name(self.next_name() if name is None else name)
+        if name in self._names:
+            raise LibraryError(f"the library already has a skill called {name!r}")
+        if not isinstance(task, Task) or task.n_goals != len(self.spec.goals):
+            raise LibraryError(f"task must be a Task over the world's {len(self.spec.goals)} goals")
+        if not isinstance(evf, EVF) or evf.spec != self.spec:
+            raise LibraryError("the EVF belongs to a different world (map, goals, slips or γ)")
+        self._names.append(name)
+        self._tasks.append(task)
+        self._evfs.append(evf)
+        self._bounds = None
+        return name
+
+    def first(self, k: int) -> "SkillLibrary":
+        """The library of the first ``k`` skills added (what the agent knew after its k-th lesson)."""
+        if not 0 <= k <= len(self):
+            raise LibraryError(f"k must be in 0..{len(self)}, got {k}")
+        lib = SkillLibrary(self.env)
+        lib._names, lib._tasks, lib._evfs = self._names[:k], self._tasks[:k], self._evfs[:k]
+        return lib
+
+    # bounds and coverage --------------------------------------------------------------
+    def bounded_evfs(self) -> dict[str, EVF]:
+        """name → EVF with the library's bounds: ``Q̄_MAX`` = OR of the library, ``Q̄_MIN`` = 0.
+
+        The same as :func:`library_evfs` of :attr:`evfs` (``{}`` for an empty library).
+        """
+        if not self._names:
+            return {}
+        if self._bounds is None:
+            self._bounds = _bounded(list(zip(self._names, self._evfs)))
+        return dict(self._bounds[0])
+
+    def upper(self) -> np.ndarray:
+        """``Q̄_MAX`` as the library knows it: the OR of its EVFs, read-only (S, G, A); zeros when empty."""
+        if not self._names:
+            return np.zeros((self.env.n_states, self.env.n_goals, self.env.model.n_actions))
+        self.bounded_evfs()
+        return self._bounds[1]  # type: ignore[index]
+
+    def covered(self) -> np.ndarray:
+        """Bool (G,): the goals some skill desires (where the library knows Q̄_MAX)."""
+        G = len(self.spec.goals)
+        return _covered(np.array([t.bits for t in self._tasks], dtype=bool).reshape(len(self), G), G)
+
+    def masked(self, task: Task) -> np.ndarray:
+        """``r_T(g) · Q̄_MAX(·, g, ·)`` at the covered goals, 0 elsewhere, shape (S, G, A).
+
+        At a covered goal this is exactly the task's EVF (every EVF is ``Q̄_MAX`` masked
+        goal by goal); it is the goal-set view's composition and the few-shot start.
+        """
+        bits = as_bits(task, self.env.n_goals)
+        return self.upper() * (bits & self.covered())[None, :, None]
+
+    # what it solves ---------------------------------------------------------------------
+    def solvable(self, task: Task, *, test: str = "sop", minimise: bool | None = None,
+                 symbolic: bool = True) -> Solvability:
+        """Algorithm 1's test for ``task`` over this library's tasks (:func:`solvable`)."""
+        return solvable(task, self.tasks, minimise=minimise, symbolic=symbolic, test=test)
+
+    def compose(self, expr: str | sympy.Basic | list[Product]) -> EVF:
+        """The bounded EVFs composed by ``expr`` (``true``/``false`` give the bounds).
+
+        ``expr`` is text, a SymPy Boolean, or a sum of products as data (a list of
+        products, as in :attr:`Solvability.products`).
+        """
+        evfs = self.bounded_evfs()
+        return compose_products(expr, evfs) if isinstance(expr, list) else compose(expr, evfs)
+
+    def task_of(self, expr: str | sympy.Basic) -> Task:
+        """The task ``expr`` denotes over the library's tasks."""
+        return compose(expr, self.tasks)
+
+    # persistence ------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the library to ``path`` atomically, checksummed, without pickles.
+
+        See :func:`boolrl.library_file.write_library` for the format and the guarantees
+        (a crash never leaves a half-written library; the file keeps its permission mode).
+        """
+        S, G, A = self.env.n_states, self.env.n_goals, self.env.model.n_actions
+        values = np.stack([e.values for e in self._evfs]) if self._evfs else np.zeros((0, S, G, A))
+        bits = np.stack([t.bits for t in self._tasks]) if self._tasks else np.zeros((0, G), dtype=bool)
+        return write_library(path, self.spec, self._names, bits, values)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, env: FourRooms) -> "SkillLibrary":
+        """Read a library saved by :meth:`save` for the world ``env``.
+
+        Every corrupt, crafted or foreign file raises :class:`LibraryError` naming the
+        problem (see :func:`boolrl.library_file.read_library`).
+        """
+        lib = cls(env)
+        names, bits, values = read_library(path, lib.spec, env.n_states, env.model.n_actions)
+        for name, b, v in zip(names, bits, values):
+            try:
+                lib.add(Task(b.astype(bool)), EVF(v, lib.spec), name=name)
+            except LibraryError as exc:  # a bad or repeated name: say which file holds it
+                raise LibraryError(f"{path}: {exc}") from None
+        return lib
+
+    def __repr__(self) -> str:
+        return f"SkillLibrary({len(self)} skills: {', '.join(self._names)})"
