@@ -35,6 +35,7 @@ import secrets
 import stat
 import struct
 import time
+import tokenize
 import zipfile
 import zlib
 from pathlib import Path
@@ -74,10 +75,11 @@ _MEMBERS = ("meta.npy", "bits.npy", "values.npy")
 _META_KEYS = {"format", "version", "world", "names", "shape", "dtypes", "sha256"}
 _DTYPES = {"bits": "|u1", "values": "<f8"}
 
-# What a damaged or crafted archive can raise inside zipfile, zlib and numpy's header reader.
-# RecursionError and NotImplementedError are RuntimeErrors; BadZipFile is its own class.
+# What a damaged or crafted archive can raise inside zipfile, zlib and numpy's header reader
+# (which tokenizes the header text: TokenError, SyntaxError). RecursionError and
+# NotImplementedError are RuntimeErrors; BadZipFile is its own class.
 _CORRUPT = (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error, RuntimeError, struct.error,
-            KeyError, OverflowError)
+            KeyError, OverflowError, tokenize.TokenError, SyntaxError)
 
 
 class LibraryError(ValueError):
