@@ -156,3 +156,112 @@ def test_add_rejects_bad_skills(env, library):
         lib.add(Task([1, 0, 1]), e)
     assert lib.names == ["A"]
     assert lib.covered().sum() == t.bits.sum()
+
+
+# --- names: the expression language's rule, checked once -------------------------------------------------
+
+@pytest.mark.parametrize("bad", ["true", "false", "True", "False", "not", "and", "or", "lambda", "None", "class",
+                                 "a b", "__x", "__class__", "", "1a", "é", "M-1", 3, b"A"])
+def test_names_the_expression_language_cannot_use_are_refused_everywhere(env, library, bad):
+    t, e = base_tasks(40)[0], library.evfs["M0"]
+    with pytest.raises(LibraryError, match="identifier usable in expressions"):
+        SkillLibrary(env).add(t, e, name=bad)
+    with pytest.raises(LibraryError, match="identifier usable in expressions"):
+        SkillLibrary.from_evfs({bad: e}, env)
+
+
+def test_every_accepted_name_parses_back_as_that_variable(env, library):
+    import boolrl
+
+    lib = SkillLibrary(env)
+    for name in ["A", "M_a", "_private", "x1", "Trueish", "nota", "or_"]:
+        lib.add(base_tasks(40)[0], library.evfs["M0"], name=name)
+        assert {s.name for s in boolrl.parse(name).free_symbols} == {name}
+        assert lib.task_of(name) == base_tasks(40)[0]
+
+
+# --- one library: bounds, coverage, Algorithm 1's test, composition --------------------------------------
+
+@pytest.fixture(scope="module")
+def exact(env):
+    """The six exact base tasks, named A..F."""
+    bases = base_tasks(40)
+    return SkillLibrary.from_evfs({n: solve_evf(env, t) for n, t in zip("ABCDEF", bases)}, env,
+                                  dict(zip("ABCDEF", bases)))
+
+
+def test_bounds_are_the_or_of_the_library_and_match_library_evfs(env, library):
+    from boolrl import library_evfs
+
+    bounded, by_function = library.bounded_evfs(), library_evfs(library.evfs)
+    upper = np.max(np.stack([e.values for e in library.evfs.values()]), axis=0)
+    assert np.array_equal(library.upper(), upper) and not library.upper().flags.writeable
+    for name in library.names:
+        assert np.array_equal(bounded[name].upper, by_function[name].upper)
+        assert np.array_equal(bounded[name].upper, upper) and not bounded[name].lower.any()
+    empty = SkillLibrary(env)
+    assert empty.bounded_evfs() == {} and not empty.upper().any() and not empty.covered().any()
+    assert empty.upper().shape == (env.n_states, env.n_goals, env.model.n_actions)
+
+
+def test_masked_upper_is_the_planners_evf_on_covered_goals(env, library):
+    """Q̄_T(·, g, ·) = r_T(g) · Q̄_MAX(·, g, ·) at every goal the library covers (exact, to 1e-12)."""
+    covered = library.covered()
+    assert 0 < covered.sum() < 40
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        task = Task(rng.random(40) < 0.5)
+        star = solve_evf(env, task).values
+        masked = library.masked(task)
+        np.testing.assert_allclose(masked[:, covered], star[:, covered], rtol=0, atol=1e-12)
+        assert not masked[:, ~covered].any()
+
+
+def test_solvable_method_and_function_are_one_code_path(exact, library):
+    from boolrl import solvable
+
+    rng = np.random.default_rng(6)
+    for lib in (exact, library):
+        for _ in range(10):
+            task = Task(rng.random(40) < 0.5)
+            for test in ("sop", "coverage"):
+                a, b = lib.solvable(task, test=test), solvable(task, lib.tasks, test=test)
+                assert a == b and a.products == b.products
+    with pytest.raises(LibraryError, match="test must be"):
+        exact.solvable(Task.empty(40), test="guess")
+    assert not SkillLibrary(exact.env).solvable(Task.empty(40), test="coverage").ok  # nothing to mask
+
+
+def test_compose_by_text_and_by_products_is_the_planners_evf(env, exact):
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        task = Task(rng.random(40) < 0.5)
+        check = exact.solvable(task)
+        assert check.ok
+        star = solve_evf(env, task).values
+        by_text, by_products = exact.compose(check.expression), exact.compose(check.products)
+        np.testing.assert_allclose(by_text.values, star, rtol=0, atol=1e-9)
+        assert np.array_equal(by_text.values, by_products.values)
+        assert exact.task_of(check.expression) == task
+
+
+def test_first_k_skills(exact):
+    two = exact.first(2)
+    assert two.names == ["A", "B"] and two.tasks == {n: exact.tasks[n] for n in "AB"}
+    assert np.array_equal(two.upper(), np.maximum(exact.evfs["A"].values, exact.evfs["B"].values))
+    assert len(exact) == 6  # untouched
+    with pytest.raises(LibraryError, match="k must be"):
+        exact.first(7)
+
+
+def test_from_evfs_reads_tasks_off_the_evfs_and_checks_the_world(env, exact):
+    lib = SkillLibrary.from_evfs(exact.evfs)  # world rebuilt from the spec, tasks read off Q̄(g, g, STAY)
+    assert lib.tasks == exact.tasks and lib.spec == exact.spec
+    with pytest.raises(LibraryError, match="non-empty"):
+        SkillLibrary.from_evfs({})
+    with pytest.raises(LibraryError, match="expected an EVF"):
+        SkillLibrary.from_evfs({"A": Task.full(40)})
+    with pytest.raises(LibraryError, match="same skills"):
+        SkillLibrary.from_evfs(exact.evfs, env, {"A": Task.full(40)})
+    with pytest.raises(LibraryError, match="different world"):
+        SkillLibrary.from_evfs(exact.evfs, FourRooms(slip_prob=0.1))

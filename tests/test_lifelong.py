@@ -168,3 +168,26 @@ def test_coverage_plan_on_the_40_goal_world_learns_no_more_than_the_sop_plan():
         sop_plan = plan_lifelong(tasks)
         mask_plan = plan_lifelong(tasks, test="coverage")
         assert sum(d.learn for d in mask_plan) <= sum(d.learn for d in sop_plan)
+
+
+def test_decisions_say_what_they_are():
+    import boolrl
+    from boolrl.lifelong import MASK_TEXT, DecisionKind
+
+    assert boolrl.run_lifelong is run_lifelong and boolrl.run_maxqinit is run_maxqinit
+    tasks = make_distribution("sampled", 40, seed=0).take(30)
+    for test, composed_kind in (("sop", DecisionKind.COMPOSE), ("coverage", DecisionKind.MASK)):
+        plan = plan_lifelong(tasks, test=test)
+        learned = {}
+        for task, d in zip(tasks, plan):
+            if d.kind is DecisionKind.LEARN:
+                assert d.learn and d.text == d.skill == f"M{len(learned)}" and d.expression is None
+                learned[d.skill] = task
+                continue
+            assert not d.learn and d.kind is composed_kind and d.skill is None
+            if composed_kind is DecisionKind.COMPOSE:  # the expression denotes the task over the skills so far
+                assert d.text == d.expression and boolrl.compose(d.expression, learned) == task
+            else:
+                assert d.text == MASK_TEXT and d.expression is None
+                assert not (task.bits & ~np.any([t.bits for t in learned.values()], axis=0)).any()
+        assert {d.kind for d in plan} == {DecisionKind.LEARN, composed_kind}

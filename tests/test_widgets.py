@@ -206,3 +206,24 @@ def test_measure_toggle_ms(toggler):
     assert ms > 0 and np.isfinite(ms)
     with pytest.raises(Wd.WidgetError):
         Wd.measure_toggle_ms(0, toggler=toggler)
+
+
+@pytest.mark.parametrize("bad", ["__x", "true", "lambda", "a b"])
+def test_widgets_refuse_bad_skill_names_at_construction(env, library, bad):
+    evfs = {bad: library.evfs["A"]}
+    with pytest.raises(boolrl.LibraryError, match="identifier usable in expressions"):
+        Wd.GoalToggler(evfs)
+    with pytest.raises(boolrl.LibraryError, match="identifier usable in expressions"):
+        Wd.ExpressionBox(evfs)
+
+
+@pytest.mark.parametrize("value", [123, None, 1.5, b"A", ["A"]])
+def test_programmatic_non_text_gives_the_inline_error(box, value):
+    state = (box.expression, box.task, box.composed, box.image_bytes)
+    if value is None:  # None means "the box's own text": that is fine
+        assert box.submit(value) is True
+        return
+    assert box.submit(value) is False
+    assert "expected text" in box.error and type(value).__name__ in box.error_html.value
+    assert all(a is b for a, b in zip(state, (box.expression, box.task, box.composed, box.image_bytes)))
+    assert box.submit("B", force=True) and box.error == ""
