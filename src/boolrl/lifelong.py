@@ -399,24 +399,28 @@ def run_lifelong(
         for r, t in jobs:
             libraries[r].add(task_lists[r][t], learned_evf[(r, t)], name=plans[r][t].skill)
 
-    # Composition and evaluation phase: replay each lifetime with its final library; a
-    # composed task only ever uses the skills learned before it (the library's first k).
-    out, opt_cache = [], {}
-    for r in range(runs):
-        lib, rets, opts, k = libraries[r], [], [], 0
-        for t, task in enumerate(task_lists[r]):
-            decision = plans[r][t]
-            if decision.kind is DecisionKind.LEARN:
-                evf, k = learned_evf[(r, t)], k + 1
-            elif decision.kind is DecisionKind.MASK:
-                evf = EVF(lib.first(k).masked(task), env.spec_key)
-            else:
-                evf = lib.first(k).compose(decision.products)
-            rets.append(_mean_return(env, task, evf.policy()))
-            opts.append(_optimal_return(env, task, opt_cache))
-        out.append(LifelongRun(task_lists[r], [d.learn for d in plans[r]], samples[r], [d.text for d in plans[r]],
-                               rets, opts, lib))
-    return out
+    opt_cache: dict = {}
+    return [_replay(env, task_lists[r], plans[r], libraries[r], {t: e for (q, t), e in learned_evf.items() if q == r},
+                    samples[r], opt_cache) for r in range(runs)]
+
+
+def _replay(env: FourRooms, tasks: list[Task], plan: list[Decision], library: SkillLibrary,
+            learned: dict[int, EVF], samples: list[int], opt_cache: dict) -> LifelongRun:
+    """One lifetime's returns, replayed with its final library.
+
+    A composed task only ever uses the skills learned before it: the library's first ``k``.
+    """
+    rets, opts, k = [], [], 0
+    for t, (task, decision) in enumerate(zip(tasks, plan)):
+        if decision.kind is DecisionKind.LEARN:
+            evf, k = learned[t], k + 1
+        elif decision.kind is DecisionKind.MASK:
+            evf = EVF(library.first(k).masked(task), env.spec_key)
+        else:
+            evf = library.first(k).compose(decision.products)
+        rets.append(_mean_return(env, task, evf.policy()))
+        opts.append(_optimal_return(env, task, opt_cache))
+    return LifelongRun(tasks, [d.learn for d in plan], samples, [d.text for d in plan], rets, opts, library)
 
 
 def run_maxqinit(
