@@ -7,7 +7,9 @@ the Boolean algebras of tasks and extended value functions, and the lifelong age
 
 import gymnasium as _gym
 
+from .algebra import compose
 from .evf import EVF, EVFError
+from .expr import LogicError, ParseError, parse, to_latex, to_text
 from .learning import (
     Budget,
     GOQLResult,
@@ -24,17 +26,8 @@ from .learning import (
 )
 from .library import LibraryError, SkillLibrary, Solvability, library_evfs, solvable
 from .lifelong import run_lifelong, run_maxqinit
-from .logic import (
-    BooleanTable,
-    LogicError,
-    ParseError,
-    compose,
-    parse,
-    sop,
-    table1,
-    to_latex,
-    to_text,
-)
+from .minimise import Product, signatures, sop, sum_of_products
+from .paper import BooleanTable, table1
 from .planning import PlanningError, evaluate, extended_reward, solve_evf, solve_q
 from .tasks import Task, TaskError, base_tasks, table1_base_tasks
 from .world import (
@@ -81,7 +74,8 @@ __all__ = [
     "solve_q", "solve_evf", "evaluate", "extended_reward", "PlanningError",
     "goql", "q_learning", "maxq_init", "goql_reference", "q_learning_reference", "run_seeds",
     "UntilClose", "Budget", "UntilGreedyOptimal", "GOQLResult", "QResult", "LearningError",
-    "parse", "compose", "sop", "solvable", "Solvability", "library_evfs", "to_text", "to_latex",
+    "parse", "compose", "sop", "sum_of_products", "signatures", "Product",
+    "solvable", "Solvability", "library_evfs", "to_text", "to_latex",
     "table1", "BooleanTable", "ParseError", "LogicError",
     "SkillLibrary", "LibraryError", "run_lifelong", "run_maxqinit",
 ]

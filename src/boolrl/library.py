@@ -35,20 +35,11 @@ from typing import Literal
 import numpy as np
 import sympy
 
+from .algebra import compose, compose_products
 from .evf import EVF, EVFError
+from .expr import LogicError, check_name
 from .library_file import LibraryError, read_library, write_library
-from .logic import (
-    LogicError,
-    Product,
-    _check_library,
-    _check_name,
-    _conflict,
-    _pack,
-    _products_expr,
-    compose,
-    compose_products,
-    sum_of_products,
-)
+from .minimise import Product, conflicting_goals, library_bits, products_expr, sum_of_products
 from .tasks import Task, as_bits
 from .world import STAY, FourRooms
 
@@ -70,7 +61,7 @@ TESTS = ("sop", "coverage")
 def check_skill_name(name: object) -> str:
     """``name`` if the expression language accepts it as a variable, else :class:`LibraryError`."""
     try:
-        return _check_name(name)
+        return check_name(name)
     except LogicError:
         raise LibraryError(
             f"skill name {name!r} must be an identifier usable in expressions: [A-Za-z_][A-Za-z0-9_]*, "
@@ -143,7 +134,7 @@ class Solvability:
     failure : None, "boolean" or "coverage"
         Which condition failed; "boolean" when both do (the reason mentions both).
     products : list of products or None
-        The same sum of products as plain data (:func:`boolrl.logic.sum_of_products`).
+        The same sum of products as plain data (:func:`boolrl.minimise.sum_of_products`).
     """
 
     ok: bool
@@ -178,7 +169,7 @@ def solvable(target: Task, learned: Mapping[str, Task], *, minimise: bool | None
     """
     if test not in TESTS:
         raise LibraryError(f"test must be 'sop' or 'coverage', got {test!r}")
-    names, bits = _check_library(target, learned)
+    names, bits = library_bits(target, learned)
     uncovered = np.flatnonzero(target.bits & ~_covered(bits, target.n_goals))
     cover_msg = None
     if uncovered.size:
@@ -192,9 +183,9 @@ def solvable(target: Task, learned: Mapping[str, Task], *, minimise: bool | None
             return Solvability(False, None, _sentence(cover_msg), "coverage")
         return Solvability(True, None, None, None)
     products = sum_of_products(target, learned, minimise=minimise)
-    expr = _products_expr(products) if symbolic and products is not None else None
+    expr = products_expr(products) if symbolic and products is not None else None
     if products is None:
-        g_on, g_off = _conflict(target, _pack(bits))  # type: ignore[misc]
+        g_on, g_off = conflicting_goals(target, learned)  # type: ignore[misc]
         reason = (f"goals g{g_on} and g{g_off} look the same to every learned task, but the target desires "
                   f"g{g_on} and not g{g_off}, so no Boolean expression over the "
                   f"{len(names)} learned task{'s' if len(names) != 1 else ''} gives it")

@@ -25,7 +25,7 @@ import numpy as np
 from .evf import EVF
 from .learning import UntilClose, UntilGreedyOptimal, goql, maxq_init, q_learning
 from .library import LibraryError, SkillLibrary, solvable
-from .logic import products_text
+from .minimise import products_text
 from .planning import evaluate, solve_q
 from .tasks import Task, base_tasks
 from .world import FourRooms

@@ -16,18 +16,46 @@ there, ending at any other goal pays 0.
 
 from __future__ import annotations
 
+import functools
 import weakref
-from typing import Any
+from typing import Any, Callable, TypeVar
 
 import numpy as np
+from scipy import sparse
+from scipy.sparse import linalg as splinalg
+from threadpoolctl import ThreadpoolController
 
 from .evf import EVF
 from .tasks import as_bits
-from .world import STAY, FourRooms, TabularModel
+from .world import PAPER_REWARDS, STAY, FourRooms, TabularModel, check_world
 
 __all__ = ["solve_q", "solve_evf", "evaluate", "extended_reward", "PlanningError"]
 
 _IMPROVE_TOL = 1e-12
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+_BLAS: ThreadpoolController | None = None
+
+
+def one_blas_thread(fn: _F) -> _F:
+    """Run ``fn`` with BLAS limited to one thread, then restore the caller's setting.
+
+    The solves here are small (a few hundred states): BLAS threads only add overhead, and
+    on a busy two-core machine they oversubscribe the cores (a 0.15 s solve took 21 s).
+    One thread also makes the results independent of ``OPENBLAS_NUM_THREADS``: a
+    multi-threaded BLAS may sum in another order and change the last digit. The limit is
+    scoped to the call, so a reader's own numpy code keeps its threads.
+    """
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        global _BLAS
+        if _BLAS is None:
+            _BLAS = ThreadpoolController()
+        with _BLAS.limit(limits=1, user_api="blas"):
+            return fn(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
 _MAX_ITER = 10_000
 
 
@@ -36,13 +64,79 @@ class PlanningError(ValueError):
 
 
 def extended_reward(model: TabularModel, task: Any) -> np.ndarray:
-    """``r̄(s, g, a)`` of Definition 1, shape (S, G, A)."""
+    """``r̄(s, g, a)`` of Definition 1, shape (S, G, A).
+
+    Ending at the target goal ``g`` pays the task's reward there; ending at any other goal
+    pays ``rewards.wrong_goal`` (0 in the paper's convention, the penalty N in the earlier
+    paper's); every other transition pays ``rewards.step``.
+    """
     bits = as_bits(task, model.n_goals)
     S, A, G = model.n_states, model.n_actions, model.n_goals
-    rbar = np.zeros((S, G, A))
+    rw = model.rewards
+    rbar = np.full((S, G, A), rw.step)
+    rbar[model.goal_states, :, STAY] = rw.wrong_goal
     g = np.arange(G)
-    rbar[model.goal_states, g, STAY] = bits.astype(float)  # STAY at goal g itself; other goals pay 0
+    rbar[model.goal_states, g, STAY] = np.where(bits, rw.desired, rw.undesired)  # STAY at goal g itself
     return rbar
+
+
+#: Worlds with at most this many states are solved with dense matrices (exact LAPACK
+#: solves; fastest for small maps, and the numbers the book and tests were written with);
+#: larger worlds use sparse matrices (scipy.sparse, SuperLU), which need O(S·A·K) memory.
+DENSE_STATES = 1024
+#: Dense batched solves are split so that one batch holds at most this many bytes.
+_DENSE_BATCH_BYTES = 256 * 2**20
+#: The largest tables (S·G·A floats) a planner call may build; larger requests are refused
+#: up front with a PlanningError instead of failing with a MemoryError later.
+MAX_TABLE_BYTES = 2 * 2**30
+
+
+def _check_size(S: int, K: int, A: int, what: str) -> None:
+    need = S * K * A * 8
+    if need > MAX_TABLE_BYTES:
+        raise PlanningError(f"{what} needs tables of {S:,} states x {K:,} goals x {A} actions "
+                            f"= {need / 2**30:.1f} GiB each, over the limit of {MAX_TABLE_BYTES / 2**30:.0f} GiB "
+                            "(planning.MAX_TABLE_BYTES)")
+
+
+def _dense(model: TabularModel) -> bool:
+    return model.n_states <= DENSE_STATES
+
+
+def _transitions(model: TabularModel) -> sparse.csr_matrix:
+    """The model as a sparse (S·A, S) matrix: row ``s·A + a`` holds ``P(· | s, a)``."""
+    S, A, K = model.next_states.shape
+    rows = np.repeat(np.arange(S * A), K)
+    m = sparse.csr_matrix((model.probs.ravel(), (rows, model.next_states.ravel())), shape=(S * A, S))
+    m.eliminate_zeros()
+    return m
+
+
+def _policy_matrix(model: TabularModel, policy: np.ndarray) -> sparse.csr_matrix:
+    """``P_π`` (S, S) of a deterministic policy (S,), with terminal transitions removed."""
+    S = model.n_states
+    s = np.arange(S)
+    nxt, prob = model.next_states[s, policy], model.probs[s, policy] * ~model.terminal[s, policy][:, None]
+    rows = np.repeat(s, nxt.shape[1])
+    return sparse.csr_matrix((prob.ravel(), (rows, nxt.ravel())), shape=(S, S))
+
+
+def _ends(model: TabularModel, weights: np.ndarray) -> np.ndarray:
+    """States from which a policy ends the episode with probability 1, bool (S,).
+
+    ``weights`` (S, A) are the policy's action probabilities. A state ends surely iff it
+    can reach an episode end: in a finite chain, the states that cannot are exactly those
+    trapped in endless walks (worth −∞ under γ = 1 and a step penalty).
+    """
+    acts = weights > 0
+    exits = (acts & model.terminal).any(axis=1)
+    moves = acts[:, :, None] & ~model.terminal[:, :, None] & (model.probs > 0)  # (S, A, K)
+    reach = exits.copy()
+    while True:
+        grown = reach | (moves & reach[model.next_states]).any(axis=(1, 2))
+        if np.array_equal(grown, reach):
+            return reach
+        reach = grown
 
 
 def _evaluate_columns(model: TabularModel, reward: np.ndarray, policy: np.ndarray) -> np.ndarray:
@@ -53,18 +147,46 @@ def _evaluate_columns(model: TabularModel, reward: np.ndarray, policy: np.ndarra
     """
     S, K = policy.shape
     s = np.arange(S)[:, None]
-    cont = ~model.terminal[s, policy]  # (S, K)
-    P_pi = model.P[s, policy, :] * cont[:, :, None]  # (S, K, S')
     r_pi = reward[s, policy, np.arange(K)[None, :]]  # (S, K)
-    M = np.eye(S)[None, :, :] - model.gamma * np.transpose(P_pi, (1, 0, 2))  # (K, S, S')
-    return np.linalg.solve(M, r_pi.T[:, :, None])[:, :, 0].T
+    if model.gamma == 1:
+        for k in range(K):  # policy iteration from a terminating policy keeps terminating
+            if not _ends(model, np.eye(model.n_actions, dtype=bool)[policy[:, k]]).all():  # pragma: no cover
+                raise PlanningError("policy iteration met a policy that never ends the episode (γ = 1)")
+    if not _dense(model):
+        eye = sparse.identity(S, format="csc")
+        return np.column_stack([
+            splinalg.spsolve((eye - model.gamma * _policy_matrix(model, policy[:, k])).tocsc(), r_pi[:, k])
+            for k in range(K)])
+    out = np.empty((S, K))
+    batch = max(1, _DENSE_BATCH_BYTES // (2 * S * S * 8))
+    for k0 in range(0, K, batch):
+        ks = slice(k0, min(K, k0 + batch))
+        cont = ~model.terminal[s, policy[:, ks]]  # (S, k)
+        P_pi = model.P[s, policy[:, ks], :] * cont[:, :, None]  # (S, k, S')
+        M = np.eye(S)[None, :, :] - model.gamma * np.transpose(P_pi, (1, 0, 2))  # (k, S, S')
+        out[:, ks] = np.linalg.solve(M, r_pi[:, ks].T[:, :, None])[:, :, 0].T
+    return out
 
 
 def _backup(model: TabularModel, reward: np.ndarray, V: np.ndarray) -> np.ndarray:
     """One Bellman backup: ``Q[s, a, k]`` from ``V[s', k]``."""
     S, A = model.n_states, model.n_actions
-    nxt = (model.P.reshape(S * A, S) @ V).reshape(S, A, -1)
+    if _dense(model):
+        nxt = (model.P.reshape(S * A, S) @ V).reshape(S, A, -1)
+    else:
+        nxt = np.asarray(_transitions_cached(model) @ V).reshape(S, A, -1)
     return reward + model.gamma * (~model.terminal)[:, :, None] * nxt
+
+
+# the sparse (S·A, S) matrix of each large world, built once (keyed weakly by its model)
+_TRANSITIONS: "weakref.WeakKeyDictionary[TabularModel, sparse.csr_matrix]" = weakref.WeakKeyDictionary()
+
+
+def _transitions_cached(model: TabularModel) -> sparse.csr_matrix:
+    m = _TRANSITIONS.get(model)
+    if m is None:
+        m = _TRANSITIONS[model] = _transitions(model)
+    return m
 
 
 def _optimal(model: TabularModel, reward: np.ndarray) -> np.ndarray:
@@ -94,11 +216,10 @@ def _optimal(model: TabularModel, reward: np.ndarray) -> np.ndarray:
 
 
 def _model(env: FourRooms) -> TabularModel:
-    if not isinstance(env, FourRooms):
-        raise PlanningError(f"expected a FourRooms world, got {type(env).__name__}")
-    return env.model
+    return check_world(env, PlanningError).model
 
 
+@one_blas_thread
 def solve_q(env: FourRooms, task: Any = None) -> np.ndarray:
     """The optimal ``Q*(s, a)`` of a task, shape (S, A).
 
@@ -122,6 +243,7 @@ def _upper(model: TabularModel) -> np.ndarray:
     """Q̄*_MAX (S, G, A): every goal's "end at g, paid 1" problem, by policy iteration."""
     upper = _UPPER_CACHE.get(model)
     if upper is None:
+        _check_size(model.n_states, model.n_goals, model.n_actions, "the extended value function")
         rbar = extended_reward(model, np.ones(model.n_goals, dtype=bool))  # (S, G, A)
         upper = np.ascontiguousarray(np.transpose(_optimal(model, np.transpose(rbar, (0, 2, 1))), (0, 2, 1)))
         upper.setflags(write=False)
@@ -129,6 +251,7 @@ def _upper(model: TabularModel) -> np.ndarray:
     return upper
 
 
+@one_blas_thread
 def solve_evf(env: FourRooms, task: Any = None) -> EVF:
     """The optimal extended ``Q̄*(s, g, a)`` of a task (Definition 2), as an :class:`EVF`.
 
@@ -144,6 +267,10 @@ def solve_evf(env: FourRooms, task: Any = None) -> EVF:
     The EVF carries the world's exact bounds: ``Q̄*_MAX`` (every goal desired) and
     ``Q̄*_MIN`` (no goal desired, which is 0 since rewards lie in [0, 1]).
 
+    In another reward convention (a step reward or a wrong-goal penalty, see
+    :class:`~boolrl.world.Rewards`) the scaling does not hold: the task and both bounds are
+    solved in full, each by policy iteration over its ``G`` problems.
+
     Parameters
     ----------
     env : FourRooms
@@ -152,6 +279,8 @@ def solve_evf(env: FourRooms, task: Any = None) -> EVF:
     """
     model = _model(env)
     bits = env.task.bits if task is None else as_bits(task, model.n_goals)
+    if model.rewards != PAPER_REWARDS:
+        return _solve_evf_general(env, model, bits)
     upper = _upper(model)
     lower = np.zeros(upper.shape)
     lower.setflags(write=False)
@@ -159,6 +288,32 @@ def solve_evf(env: FourRooms, task: Any = None) -> EVF:
     return EVF(values, env.spec_key, upper, lower)
 
 
+def _solve_extended(model: TabularModel, bits: np.ndarray) -> np.ndarray:
+    """Q̄* (S, G, A) of one task by policy iteration on its G "end at g" problems."""
+    _check_size(model.n_states, model.n_goals, model.n_actions, "the extended value function")
+    rbar = extended_reward(model, bits)
+    return np.ascontiguousarray(np.transpose(_optimal(model, np.transpose(rbar, (0, 2, 1))), (0, 2, 1)))
+
+
+def _solve_evf_general(env: FourRooms, model: TabularModel, bits: np.ndarray) -> EVF:
+    """Any reward convention: each task, and both bounds, solved in full (no scaling trick)."""
+    bounds = _BOUNDS_CACHE.get(model)
+    if bounds is None:
+        G = model.n_goals
+        bounds = (_solve_extended(model, np.ones(G, dtype=bool)), _solve_extended(model, np.zeros(G, dtype=bool)))
+        for b in bounds:
+            b.setflags(write=False)
+        _BOUNDS_CACHE[model] = bounds
+    upper, lower = bounds
+    values = upper if bits.all() else lower if not bits.any() else _solve_extended(model, bits)
+    return EVF(values, env.spec_key, upper, lower)
+
+
+# Q̄*_MAX and Q̄*_MIN of worlds with another reward convention (keyed weakly by the model).
+_BOUNDS_CACHE: "weakref.WeakKeyDictionary[TabularModel, tuple[np.ndarray, np.ndarray]]" = weakref.WeakKeyDictionary()
+
+
+@one_blas_thread
 def evaluate(env: FourRooms, task: Any, policy: np.ndarray) -> np.ndarray:
     """Exact expected discounted return of a policy from every start state, shape (S,).
 
@@ -188,7 +343,29 @@ def evaluate(env: FourRooms, task: Any, policy: np.ndarray) -> np.ndarray:
         raise PlanningError(f"policy must have shape ({S},) or ({S}, {A}), got {pol.shape}")
     R = model.reward(bits)
     cont = pi * ~model.terminal  # (S, A): probability of acting a and continuing
-    P_pi = np.einsum("sa,sat->st", cont, model.P)
     r_pi = (pi * R).sum(axis=1)
-    return np.linalg.solve(np.eye(S) - model.gamma * P_pi, r_pi)
+    if model.gamma == 1:
+        return _evaluate_undiscounted(model, pi, cont, r_pi)
+    if _dense(model):
+        P_pi = np.einsum("sa,sat->st", cont, model.P)
+        return np.linalg.solve(np.eye(S) - model.gamma * P_pi, r_pi)
+    K = model.next_states.shape[2]
+    weights = (cont[:, :, None] * model.probs).ravel()  # (S·A·K,)
+    P_pi = sparse.csr_matrix((weights, (np.repeat(np.arange(S), A * K), model.next_states.ravel())), shape=(S, S))
+    return splinalg.spsolve((sparse.identity(S, format="csc") - model.gamma * P_pi).tocsc(), r_pi)
 
+
+
+def _evaluate_undiscounted(model: TabularModel, pi: np.ndarray, cont: np.ndarray, r_pi: np.ndarray) -> np.ndarray:
+    """γ = 1: the expected total reward; −∞ where the policy may walk forever (step < 0)."""
+    S, A, K = model.next_states.shape
+    ends = _ends(model, pi)
+    V = np.full(S, -np.inf)
+    idx = np.flatnonzero(ends)
+    if idx.size:
+        weights = (cont[:, :, None] * model.probs).ravel()
+        P_pi = sparse.csr_matrix((weights, (np.repeat(np.arange(S), A * K), model.next_states.ravel())),
+                                 shape=(S, S))[idx][:, idx]  # a state that ends surely only reaches such states
+        M = (sparse.identity(idx.size, format="csc") - P_pi).tocsc()
+        V[idx] = splinalg.spsolve(M, r_pi[idx]) if idx.size > 1 else r_pi[idx] / M.toarray()[0]
+    return V

@@ -36,8 +36,9 @@ import numpy as np
 import sympy
 
 from .evf import EVF
+from .expr import ParseError, parse, to_latex, to_text
 from .library import SkillLibrary
-from .logic import ParseError, parse, sop, to_latex, to_text
+from .minimise import sop
 from .planning import evaluate, solve_evf, solve_q
 from .plotting import PALETTE, ValueMap, returns_vs_slip, to_png
 from .tasks import Task, as_bits, base_tasks

@@ -66,6 +66,18 @@ class WorldError(ValueError):
     """A map, goal list, parameter or action is not valid for the world."""
 
 
+def check_world(env: Any, error: type[ValueError] = None) -> "FourRooms":
+    """Return ``env`` if it is a :class:`FourRooms` world, else raise ``error`` (a
+    ``ValueError`` subclass; :class:`WorldError` by default) naming what was passed.
+
+    The one place that answers "is this a world?"; modules pass their own error class so a
+    caller sees, e.g., a ``PlanningError`` from the planner.
+    """
+    if not isinstance(env, FourRooms):
+        raise (error or WorldError)(f"expected a FourRooms world, got {type(env).__name__}")
+    return env
+
+
 def parse_layout(layout: str) -> np.ndarray:
     """Parse an ASCII map into a bool array ``free[row, col]``.
 
@@ -127,17 +139,88 @@ def _move(free: np.ndarray, cell: tuple[int, int], direction: int) -> tuple[int,
     return cell
 
 
+#: Longest episode a world may ask for (``max_steps``); learners keep γ^0..γ^max_steps.
+MAX_STEPS_LIMIT = 1_000_000
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
+
+
+def as_cell(value: Any, what: str = "a cell") -> tuple[int, int]:
+    """``value`` as a ``(row, col)`` pair of Python ints, or :class:`WorldError`.
+
+    Only a pair (tuple, list or 1-d array) of two integers is a cell: ``(1.9, 1.9)``,
+    ``(1, 1, 7)``, ``"11"``, booleans and infinities are rejected, never rounded.
+    """
+    if isinstance(value, np.ndarray):
+        value = tuple(value.tolist()) if value.ndim == 1 else None
+    if not isinstance(value, (tuple, list)) or len(value) != 2 or not all(_is_int(v) for v in value):
+        raise WorldError(f"{what} must be a (row, col) pair of integers, got {value!r}")
+    return int(value[0]), int(value[1])
+
+
 def _check_probability(name: str, value: float, *, open_low: bool, open_high: bool) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise WorldError(f"{name} must be a number, got {value!r}") from None
+    # bools and strings are not probabilities, although float() would accept them
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise WorldError(f"{name} must be a number, got {value!r}")
+    x = float(value)
     low_ok = x > 0 if open_low else x >= 0
     high_ok = x < 1 if open_high else x <= 1
     if not (np.isfinite(x) and low_ok and high_ok):
         interval = ("(" if open_low else "[") + "0, 1" + (")" if open_high else "]")
         raise WorldError(f"{name} must be in {interval}, got {value!r}")
     return x
+
+
+@dataclass(frozen=True)
+class Rewards:
+    """What a transition pays: the reward convention of a world.
+
+    The paper's convention (the default, :data:`PAPER_REWARDS`): every transition pays 0
+    except STAY on a goal, which ends the episode and pays ``desired`` = r_MAX = 1 if the
+    task desires that goal and ``undesired`` = r_MIN = 0 otherwise; discounted (γ < 1).
+    In the extended reward (Definition 1) ending at a goal other than the target pays
+    ``wrong_goal`` = 0.
+
+    The earlier Boolean task algebra paper (Nangue Tasse, James & Rosman 2020a) and the
+    authors' code use a stochastic-shortest-path convention instead: a step penalty
+    (``step`` < 0, e.g. −0.1), a larger ``desired`` (e.g. 2), γ = 1, and a wrong-goal
+    penalty N for extended values (``wrong_goal``, N = (r_MIN − r_MAX)·D with D the map's
+    diameter, see :func:`authors_rewards`). With a step penalty, Q̄*_M is no longer
+    r_M(g)·Q̄*_MAX, so the planner solves each task's extended problem in full.
+
+    Parameters
+    ----------
+    step : float
+        Reward of every transition that does not end the episode.
+    desired, undesired : float
+        r_MAX and r_MIN: STAY on a goal the task desires / does not desire.
+    wrong_goal : float
+        Extended reward (Definition 1) for ending at a goal other than the target.
+    """
+
+    step: float = 0.0
+    desired: float = 1.0
+    undesired: float = 0.0
+    wrong_goal: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("step", "desired", "undesired", "wrong_goal"):
+            value = getattr(self, name)
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)) \
+                    or not np.isfinite(value):
+                raise WorldError(f"rewards.{name} must be a finite number, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if not self.desired > self.undesired:
+            raise WorldError(f"rewards: desired ({self.desired}) must exceed undesired ({self.undesired})")
+        if self.wrong_goal > self.undesired:
+            raise WorldError(f"rewards: wrong_goal ({self.wrong_goal}) must not exceed undesired ({self.undesired}): "
+                             "ending at the wrong goal may not pay more than ending at an undesired one")
+
+
+#: The paper's reward convention: 1 at a desired goal, 0 everywhere else, discounted.
+PAPER_REWARDS = Rewards()
 
 
 @dataclass(frozen=True)
@@ -151,16 +234,28 @@ class WorldSpec:
     goals: tuple[tuple[int, int], ...]
     slip_prob: float
     gamma: float
+    rewards: Rewards = PAPER_REWARDS
+
+
+#: The dense ``P`` (S, A, S) is built on request only up to this many bytes (teaching maps);
+#: planners and learners never need it.
+DENSE_P_LIMIT_BYTES = 512 * 2**20
 
 
 @dataclass(frozen=True, eq=False)
 class TabularModel:
-    """The world's dynamics as arrays (read-only).
+    """The world's dynamics as arrays (read-only), stored sparsely.
+
+    Each ``(s, a)`` has at most ``K`` successors (K ≤ 4 here: a move can slip to the three
+    other directions; STAY has one), so the model takes O(S·A·K) memory, not O(S²·A).
 
     Attributes
     ----------
-    P : ndarray, shape (S, A, S)
-        ``P[s, a, s']`` is the probability that action ``a`` in state ``s`` leads to ``s'``.
+    next_states : ndarray of int, shape (S, A, K)
+        ``next_states[s, a, k]`` is the k-th state reachable from ``(s, a)``, in increasing
+        order; rows with fewer than ``K`` successors are padded with their last successor.
+    probs : ndarray of float, shape (S, A, K)
+        The probability of each successor (0 on padding); each row sums to 1.
     terminal : ndarray of bool, shape (S, A)
         True where the transition ends the episode: STAY on a goal cell.
     goal_states : ndarray of int, shape (G,)
@@ -169,32 +264,84 @@ class TabularModel:
         The goal index of each state, or -1 if it is not a goal.
     gamma : float
         Discount factor.
+    rewards : Rewards
+        The reward convention (default: the paper's).
     """
 
-    P: np.ndarray
+    next_states: np.ndarray
+    probs: np.ndarray
     terminal: np.ndarray
     goal_states: np.ndarray
     goal_of_state: np.ndarray
     gamma: float
+    rewards: Rewards = PAPER_REWARDS
 
     @property
     def n_states(self) -> int:
-        return self.P.shape[0]
+        return self.terminal.shape[0]
 
     @property
     def n_actions(self) -> int:
-        return self.P.shape[1]
+        return self.terminal.shape[1]
 
     @property
     def n_goals(self) -> int:
         return self.goal_states.shape[0]
 
     def reward(self, task: Any) -> np.ndarray:
-        """``r(s, a)`` of a task, shape (S, A): 1 for STAY on a desired goal, else 0."""
+        """``r(s, a)`` of a task, shape (S, A): ``rewards.desired`` for STAY on a desired goal,
+        ``rewards.undesired`` on another goal, ``rewards.step`` for every other transition
+        (in the paper's convention: 1, 0 and 0)."""
         bits = as_bits(task, self.n_goals)
-        r = np.zeros((self.n_states, self.n_actions))
-        r[self.goal_states[bits], STAY] = 1.0
+        r = np.full((self.n_states, self.n_actions), self.rewards.step)
+        r[self.goal_states, STAY] = np.where(bits, self.rewards.desired, self.rewards.undesired)
         return r
+
+    @cached_property
+    def P(self) -> np.ndarray:
+        """The dense transition tensor ``P[s, a, s']``, shape (S, A, S) — for teaching.
+
+        Built on first use from the sparse arrays (the same numbers). Refused with a
+        :class:`WorldError` above :data:`DENSE_P_LIMIT_BYTES`: large worlds have no dense form.
+        """
+        S, A = self.n_states, self.n_actions
+        need = S * A * S * 8
+        if need > DENSE_P_LIMIT_BYTES:
+            raise WorldError(f"the dense P of this world would take {need / 2**30:.1f} GiB "
+                             f"(limit {DENSE_P_LIMIT_BYTES / 2**30:.1f} GiB); use next_states/probs")
+        P = np.zeros((S, A, S))
+        s, a = np.meshgrid(np.arange(S), np.arange(A), indexing="ij")
+        for k in range(self.next_states.shape[2]):
+            real = self.probs[:, :, k] > 0
+            P[s[real], a[real], self.next_states[:, :, k][real]] = self.probs[:, :, k][real]
+        P.setflags(write=False)
+        return P
+
+    @cached_property
+    def _successors(self) -> tuple[np.ndarray, np.ndarray]:
+        cum = np.cumsum(self.probs, axis=2)
+        # rounding must never leave a uniform u in [cum[-1], 1) without a successor:
+        # the last real entry and the padding are exactly 1.0
+        cum[self.probs == 0] = 1.0
+        last = (self.probs > 0).sum(axis=2) - 1
+        np.put_along_axis(cum, last[:, :, None], 1.0, axis=2)
+        cum.setflags(write=False)
+        return self.next_states, cum
+
+    def successors(self) -> tuple[np.ndarray, np.ndarray]:
+        """The successors of every ``(s, a)`` and their cumulative probabilities.
+
+        Returns ``(next_states, cum)``, both (S, A, K): the successor drawn with a uniform
+        ``u`` in [0, 1) is ``next_states[s, a, #(cum[s, a] <= u)]``.
+        """
+        return self._successors
+
+    def sample_next(self, s: Any, a: Any, u: Any) -> np.ndarray:
+        """Successor states for arrays of states, actions and uniforms in [0, 1) (same shape)."""
+        succ, cum = self._successors
+        s, a, u = np.asarray(s), np.asarray(a), np.asarray(u)
+        k = (cum[s, a] <= u[..., None]).sum(axis=-1)
+        return succ[s, a, k]
 
 
 class FourRooms(gym.Env):
@@ -244,6 +391,9 @@ class FourRooms(gym.Env):
     * ``goals`` — sequence of ``(row, col)`` free cells; default the 40 goals on the
       default map, and every free cell on any other map.
     * ``render_mode`` — ``None``, ``"ansi"`` (text) or ``"rgb_array"``.
+    * ``rewards`` — the reward convention, a :class:`Rewards`; default the paper's (above).
+      With ``Rewards(step < 0, ...)``, ``gamma = 1`` is allowed (the earlier paper's
+      stochastic-shortest-path setting; see :func:`authors_rewards`).
     """
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
@@ -257,6 +407,7 @@ class FourRooms(gym.Env):
         layout: str = FOUR_ROOMS,
         goals: Sequence[tuple[int, int]] | None = None,
         render_mode: str | None = None,
+        rewards: Rewards = PAPER_REWARDS,
     ):
         self._free = parse_layout(layout)
         self.layout = "\n".join("".join("." if f else "#" for f in row) for row in self._free)
@@ -271,14 +422,25 @@ class FourRooms(gym.Env):
         self.goals: tuple[tuple[int, int], ...] = self._check_goals(goals)
 
         self.slip_prob = _check_probability("slip_prob", slip_prob, open_low=False, open_high=False)
-        self.gamma = _check_probability("gamma", gamma, open_low=True, open_high=True)
-        if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-            raise WorldError(f"max_steps must be a positive integer, got {max_steps!r}")
+        if not isinstance(rewards, Rewards):
+            raise WorldError(f"rewards must be a boolrl.Rewards, got {type(rewards).__name__}")
+        self.rewards = rewards
+        # γ = 1 only where every optimal policy must end the episode: with a step penalty an
+        # endless walk is worth −∞, so optimal (and policy-iteration) policies terminate with
+        # probability 1, and slip_prob < 1 keeps a terminating policy available.
+        undiscounted = gamma == 1 and not isinstance(gamma, (bool, np.bool_))
+        if undiscounted and not (rewards.step < 0 and self.slip_prob < 1):
+            raise WorldError("gamma = 1 needs a negative step reward (rewards.step < 0) and slip_prob < 1, "
+                             "so that every optimal policy ends the episode")
+        self.gamma = 1.0 if undiscounted else _check_probability("gamma", gamma, open_low=True, open_high=True)
+        if not _is_int(max_steps) or not 1 <= max_steps <= MAX_STEPS_LIMIT:
+            raise WorldError(f"max_steps must be an integer in 1..{MAX_STEPS_LIMIT:,}, got {max_steps!r}")
         self.max_steps = int(max_steps)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise WorldError(f"render_mode must be None, 'ansi' or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
 
+        self._goal_lookup = {g: i for i, g in enumerate(self.goals)}
         self.task = task  # validated by the property setter
         self.observation_space = spaces.Discrete(len(self.cells))
         self.action_space = spaces.Discrete(len(ACTIONS))
@@ -288,17 +450,14 @@ class FourRooms(gym.Env):
     # validation ---------------------------------------------------------------------
     def _check_goals(self, goals: Sequence[tuple[int, int]]) -> tuple[tuple[int, int], ...]:
         out: list[tuple[int, int]] = []
+        seen: set[tuple[int, int]] = set()  # a set: 20,000 goals must not cost a quadratic scan
         for g in goals:
-            try:
-                cell = (int(g[0]), int(g[1]))
-                if len(g) != 2:
-                    raise TypeError
-            except (TypeError, ValueError, IndexError):
-                raise WorldError(f"a goal must be a (row, col) pair, got {g!r}") from None
+            cell = as_cell(g, "a goal")
             if cell not in self._index:
                 raise WorldError(f"goal {cell} is not a free cell of the map")
-            if cell in out:
+            if cell in seen:
                 raise WorldError(f"goal {cell} is listed twice")
+            seen.add(cell)
             out.append(cell)
         if not out:
             raise WorldError("the world needs at least one goal")
@@ -318,28 +477,41 @@ class FourRooms(gym.Env):
     @property
     def spec_key(self) -> WorldSpec:
         """The MDP family this world belongs to (map, goals, slips, γ)."""
-        return WorldSpec(self.layout, self.goals, self.slip_prob, self.gamma)
+        return WorldSpec(self.layout, self.goals, self.slip_prob, self.gamma, self.rewards)
 
     @cached_property
     def model(self) -> TabularModel:
-        """The exact tabular model of the dynamics (built once per world)."""
+        """The exact tabular model of the dynamics (built once per world, sparse)."""
         S, A = len(self.cells), len(ACTIONS)
-        P = np.zeros((S, A, S))
+        K = _N_MOVES if self.slip_prob > 0 else 1
+        next_states = np.zeros((S, A, K), dtype=np.int64)
+        probs = np.zeros((S, A, K))
         slip_each = self.slip_prob / (_N_MOVES - 1)
         for s, cell in enumerate(self.cells):
             for a in range(_N_MOVES):
+                landing: dict[int, float] = {}  # summed in direction order, as a dense P would be
                 for d in range(_N_MOVES):
                     p = 1.0 - self.slip_prob if d == a else slip_each
-                    P[s, a, self._index[_move(self._free, cell, d)]] += p
-            P[s, STAY, s] = 1.0
+                    if p > 0:
+                        t = self._index[_move(self._free, cell, d)]
+                        landing[t] = landing.get(t, 0.0) + p
+                order = sorted(landing)
+                next_states[s, a, : len(order)] = order
+                next_states[s, a, len(order):] = order[-1]
+                probs[s, a, : len(order)] = [landing[t] for t in order]
+            next_states[s, STAY, :] = s
+            probs[s, STAY, 0] = 1.0
+        K_used = int((probs > 0).sum(axis=2).max())
+        next_states = np.ascontiguousarray(next_states[:, :, :K_used])
+        probs = np.ascontiguousarray(probs[:, :, :K_used])
         goal_states = np.array([self._index[g] for g in self.goals], dtype=np.int64)
         goal_of_state = np.full(S, -1, dtype=np.int64)
         goal_of_state[goal_states] = np.arange(len(self.goals))
         terminal = np.zeros((S, A), dtype=bool)
         terminal[goal_states, STAY] = True
-        for arr in (P, goal_states, goal_of_state, terminal):
+        for arr in (next_states, probs, goal_states, goal_of_state, terminal):
             arr.setflags(write=False)
-        return TabularModel(P, terminal, goal_states, goal_of_state, self.gamma)
+        return TabularModel(next_states, probs, terminal, goal_states, goal_of_state, self.gamma, self.rewards)
 
     @property
     def n_states(self) -> int:
@@ -354,20 +526,41 @@ class FourRooms(gym.Env):
         """Bool array ``free[row, col]`` of the map (a copy)."""
         return self._free.copy()
 
+    def goal_index(self, goal: Any) -> int:
+        """The index ``0..G-1`` of a goal given by its index or by its ``(row, col)`` cell.
+
+        Raises :class:`WorldError` for a cell that is not a goal, an index out of range, or
+        anything else (booleans and floats are not indices).
+        """
+        if isinstance(goal, tuple):
+            index = self._goal_lookup.get(goal) if len(goal) == 2 else None
+            if index is None:
+                raise WorldError(f"{goal} is not a goal of this world")
+            return index
+        if isinstance(goal, (bool, np.bool_)) or not isinstance(goal, (int, np.integer)):
+            raise WorldError(f"a goal is an index in 0..{self.n_goals - 1} or a (row, col) goal cell, got {goal!r}")
+        if not 0 <= goal < self.n_goals:
+            raise WorldError(f"goal index {goal} is out of range 0..{self.n_goals - 1}")
+        return int(goal)
+
     def state_of(self, cell: tuple[int, int]) -> int:
         """The state index of a free cell; a wall or off-map cell raises :class:`WorldError`."""
-        try:
-            key = (int(cell[0]), int(cell[1]))
-        except (TypeError, ValueError, IndexError):
-            raise WorldError(f"a cell must be a (row, col) pair, got {cell!r}") from None
+        key = as_cell(cell)
         if key not in self._index:
             raise WorldError(f"cell {key} is a wall or outside the map")
         return self._index[key]
 
     # gymnasium API ------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if options is None:
+            options = {}
+        if not isinstance(options, dict):
+            raise WorldError(f"reset options must be a dict, got {type(options).__name__}")
+        unknown = sorted(map(repr, set(options) - {"start"}))
+        if unknown:
+            raise WorldError(f"unknown reset option(s) {', '.join(unknown)}; the only option is 'start'")
         super().reset(seed=seed)
-        start = (options or {}).get("start")
+        start = options.get("start")
         if start is None:
             self._state = int(self.np_random.integers(len(self.cells)))
         else:
@@ -384,12 +577,12 @@ class FourRooms(gym.Env):
             raise WorldError(f"action must be an integer in 0..{len(ACTIONS) - 1}, got {action!r}")
         action = int(action)
         cell = self.cells[self._state]
-        reward, terminated = 0.0, False
+        reward, terminated = self.rewards.step, False
         if action == STAY:
             g = self.model.goal_of_state[self._state]
             if g >= 0:
                 terminated = True
-                reward = 1.0 if self._reward_bits[g] else 0.0
+                reward = self.rewards.desired if self._reward_bits[g] else self.rewards.undesired
         else:
             direction = action
             if self.slip_prob > 0 and self.np_random.random() < self.slip_prob:
@@ -428,3 +621,38 @@ class FourRooms(gym.Env):
         rows = self._render_text().splitlines()
         img = np.array([[colours[ch] for ch in row] for row in rows], dtype=np.uint8)
         return np.kron(img, np.ones((cell_px, cell_px, 1), dtype=np.uint8))
+
+
+def diameter(env: "FourRooms") -> int:
+    """The longest shortest path (in moves) between two free cells of the world's map."""
+    succ = env.model.next_states  # deterministic moves give the graph when slip_prob = 0
+    if env.slip_prob > 0:
+        succ = FourRooms(layout=env.layout, goals=env.goals).model.next_states
+    neighbours = [sorted(set(succ[s, :, 0].tolist()) - {s}) for s in range(env.n_states)]
+    longest = 0
+    for start in range(env.n_states):
+        dist = {start: 0}
+        frontier = [start]
+        while frontier:
+            nxt = []
+            for s in frontier:
+                for t in neighbours[s]:
+                    if t not in dist:
+                        dist[t] = dist[s] + 1
+                        nxt.append(t)
+            frontier = nxt
+        if len(dist) < env.n_states:
+            raise WorldError("the map is not connected: some cells cannot reach others")
+        longest = max(longest, max(dist.values()))
+    return longest
+
+
+def authors_rewards(env: "FourRooms", *, step: float = -0.1, desired: float = 2.0) -> Rewards:
+    """The authors' stochastic-shortest-path convention for ``env``'s map.
+
+    A step penalty ``step``, ``desired`` at a desired goal, ``undesired`` = ``step`` (r_MIN),
+    and the wrong-goal penalty N = (r_MIN − r_MAX)·D of the earlier Boolean task algebra
+    paper, with D the map's :func:`diameter` (−46.2 on the Four Rooms map with the defaults).
+    Use it with ``gamma=1``.
+    """
+    return Rewards(step=step, desired=desired, undesired=step, wrong_goal=(step - desired) * diameter(env))
