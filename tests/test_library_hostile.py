@@ -349,6 +349,14 @@ def test_fifos_directories_and_devices_are_refused_without_blocking(env, tmp_pat
     assert isinstance(exc, LibraryError) and "no library file" in str(exc)
 
 
+@pytest.mark.parametrize("bad", [3, None, b"lib.npz", "lib\0.npz", ["lib.npz"]])
+def test_paths_that_are_not_paths(env, library, bad):
+    with pytest.raises(LibraryError, match="needs a file path"):
+        SkillLibrary.load(bad, env)
+    with pytest.raises(LibraryError, match="needs a file path"):
+        library.save(bad)
+
+
 def test_saving_over_a_directory_or_under_a_file_is_refused(library, tmp_path):
     (tmp_path / "adir").mkdir()
     with pytest.raises(LibraryError, match="not a regular file"):

@@ -86,6 +86,12 @@ class LibraryError(ValueError):
     """A skill library that cannot be built, saved or loaded as asked."""
 
 
+def _as_path(path: object, what: str) -> Path:
+    if not isinstance(path, (str, os.PathLike)) or "\0" in os.fspath(path):
+        raise LibraryError(f"{what} needs a file path (str or os.PathLike without NUL bytes), got {path!r:.80}")
+    return Path(path)
+
+
 def _spec_to_json(spec: WorldSpec) -> dict:
     return {"layout": spec.layout, "goals": [list(g) for g in spec.goals],
             "slip_prob": spec.slip_prob, "gamma": spec.gamma}
@@ -119,7 +125,7 @@ def write_library(path: str | os.PathLike, spec: WorldSpec, names: list[str], bi
     bits : bool array (K, G)
     values : float array (K, S, G, A)
     """
-    path = Path(path)
+    path = _as_path(path, "saving a library")
     bits8, values8 = np.ascontiguousarray(bits, dtype=np.uint8), np.ascontiguousarray(values, dtype="<f8")
     meta: dict[str, Any] = {"format": FORMAT, "version": FORMAT_VERSION, "world": _spec_to_json(spec),
                             "names": list(names), "shape": list(values8.shape), "dtypes": dict(_DTYPES)}
@@ -246,7 +252,7 @@ def read_library(path: str | os.PathLike, spec: WorldSpec, n_states: int,
     LibraryError
         For every file that is not a complete, unmodified library of this world.
     """
-    path = Path(path)
+    path = _as_path(path, "loading a library")
     fd = _open_regular(path)
     with os.fdopen(fd, "rb") as f:
         try:
