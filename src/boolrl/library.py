@@ -34,6 +34,7 @@ from typing import Literal
 
 import numpy as np
 import sympy
+from sympy.logic.boolalg import Boolean
 
 from .evf import EVF, EVFError
 from .library_file import LibraryError, read_library, write_library
@@ -147,7 +148,7 @@ class Solvability:
     """
 
     ok: bool
-    expression: sympy.logic.boolalg.Boolean | None
+    expression: Boolean | None
     reason: str | None
     failure: Literal["boolean", "coverage"] | None
     products: list[Product] | None = field(default=None, compare=False)  # the expression as data
