@@ -34,6 +34,7 @@ from typing import Literal
 
 import numpy as np
 import sympy
+from sympy.logic.boolalg import Boolean
 
 from .algebra import compose, compose_products
 from .evf import EVF, EVFError
@@ -138,7 +139,7 @@ class Solvability:
     """
 
     ok: bool
-    expression: sympy.logic.boolalg.Boolean | None
+    expression: Boolean | None
     reason: str | None
     failure: Literal["boolean", "coverage"] | None
     products: list[Product] | None = field(default=None, compare=False)  # the expression as data
