@@ -201,7 +201,7 @@ def test_invalid_names_are_refused_by_both(name):
 # --- no evaluator anywhere ---------------------------------------------------------------------
 
 @pytest.mark.parametrize("module", ["boolrl.expr.parser", "boolrl.expr.format", "boolrl.algebra",
-                                    "boolrl.minimise", "boolrl.paper", "boolrl.logic"])
+                                    "boolrl.minimise", "boolrl.paper", "boolrl.library", "boolrl.library_file"])
 def test_logic_modules_never_call_an_evaluator(module):
     """A static check to go with the traps above: the modules name none of them."""
     path = importlib.import_module(module).__file__

@@ -55,12 +55,12 @@ def _assert_exact(env, composed, task, view):
 
 
 def test_default_library_is_the_exact_base_tasks(env, library, bases):
-    assert library.names == tuple("ABCDEF")
+    assert library.names == list("ABCDEF")
     for name, task in bases.items():
         assert library.tasks[name] == task
         np.testing.assert_allclose(library.evfs[name].values, boolrl.solve_evf(env, task).values, atol=1e-12)
         # bounds from the library itself: Q̄_MAX = OR of the base tasks = the exact Q̄*_MAX here
-        np.testing.assert_allclose(library.evfs[name].upper, boolrl.solve_evf(env, task).upper, atol=1e-12)
+        np.testing.assert_allclose(library.bounded_evfs()[name].upper, boolrl.solve_evf(env, task).upper, atol=1e-12)
 
 
 def test_toggler_dom_contract(env, toggler):
@@ -118,7 +118,7 @@ def test_toggler_empty_target(env, toggler):
 
 
 def test_toggler_shows_why_a_target_is_not_solvable(env, bases):
-    lib = Wd.Library({n: boolrl.solve_evf(env, t) for n, t in list(bases.items())[:2]}, env)
+    lib = boolrl.SkillLibrary.from_evfs({n: boolrl.solve_evf(env, t) for n, t in list(bases.items())[:2]}, env)
     tog = Wd.GoalToggler(lib)
     target = boolrl.Task.from_goals(env.goals, [(1, 1)])  # label 1: desired by neither A nor B
     tog.set_task(target)
@@ -206,3 +206,24 @@ def test_measure_toggle_ms(toggler):
     assert ms > 0 and np.isfinite(ms)
     with pytest.raises(Wd.WidgetError):
         Wd.measure_toggle_ms(0, toggler=toggler)
+
+
+@pytest.mark.parametrize("bad", ["__x", "true", "lambda", "a b"])
+def test_widgets_refuse_bad_skill_names_at_construction(env, library, bad):
+    evfs = {bad: library.evfs["A"]}
+    with pytest.raises(boolrl.LibraryError, match="identifier usable in expressions"):
+        Wd.GoalToggler(evfs)
+    with pytest.raises(boolrl.LibraryError, match="identifier usable in expressions"):
+        Wd.ExpressionBox(evfs)
+
+
+@pytest.mark.parametrize("value", [123, None, 1.5, b"A", ["A"]])
+def test_programmatic_non_text_gives_the_inline_error(box, value):
+    state = (box.expression, box.task, box.composed, box.image_bytes)
+    if value is None:  # None means "the box's own text": that is fine
+        assert box.submit(value) is True
+        return
+    assert box.submit(value) is False
+    assert "expected text" in box.error and type(value).__name__ in box.error_html.value
+    assert all(a is b for a, b in zip(state, (box.expression, box.task, box.composed, box.image_bytes)))
+    assert box.submit("B", force=True) and box.error == ""

@@ -24,7 +24,8 @@ from .learning import (
     q_learning_reference,
     run_seeds,
 )
-from .logic import Solvability, library_evfs, solvable
+from .library import LibraryError, SkillLibrary, Solvability, library_evfs, solvable
+from .lifelong import run_lifelong, run_maxqinit
 from .minimise import Product, signatures, sop, sum_of_products
 from .paper import BooleanTable, table1
 from .planning import PlanningError, evaluate, extended_reward, solve_evf, solve_q
@@ -76,4 +77,5 @@ __all__ = [
     "parse", "compose", "sop", "sum_of_products", "signatures", "Product",
     "solvable", "Solvability", "library_evfs", "to_text", "to_latex",
     "table1", "BooleanTable", "ParseError", "LogicError",
+    "SkillLibrary", "LibraryError", "run_lifelong", "run_maxqinit",
 ]

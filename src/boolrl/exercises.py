@@ -681,7 +681,7 @@ def check_wrong_goals(answer: Any, expression: str, learned: Mapping[str, Task],
     env : FourRooms, optional
     """
     from .algebra import compose  # lazy: see the note above chapter 4
-    from .logic import library_evfs
+    from .library import library_evfs
 
     name = "check_wrong_goals"
     env = _world(env)
