@@ -204,7 +204,6 @@ def test_evf_task_is_the_task_solved(env, base):
     for evf, task in ((base["A"], a), (base["A"] & ~base["B"], a & ~b), (base["A"] | base["F"], a | f),
                       (~base["B"], ~b)):
         assert evf.task() == task
-        assert np.array_equal(P.task_of(env, evf), task.bits)  # the alias widgets still import
     small = boolrl.FourRooms(layout="....\n.#..\n....", goals=[(2, 3), (0, 0), (1, 2)])
     task = boolrl.Task([1, 0, 1])
     assert boolrl.solve_evf(small, task).task() == task

@@ -125,15 +125,18 @@ class EVF:
         the task desires ``g`` and ``r_MIN = 0`` where it does not. The Boolean operators
         keep this (``~``, ``|``, ``&`` act on these entries as on rewards), so a composed
         EVF names the composed task. A learned EVF is within its stopping tolerance of
-        these values, hence the threshold at ``r_MAX / 2``.
+        these values, hence the threshold halfway between ``r_MIN`` and ``r_MAX`` (the
+        world's reward convention, ``spec.rewards``: 1/2 in the paper's).
 
         Returns
         -------
         Task
-            Goal ``g`` (in the world's goal order) is desired when ``Q̄(g, g, STAY) > 1/2``.
+            Goal ``g`` (in the world's goal order) is desired when ``Q̄(g, g, STAY)`` is above
+            the midpoint of ``r_MIN`` and ``r_MAX``.
         """
         g = np.arange(self.shape[1])
-        return Task(self.values[_goal_states(self.spec), g, STAY] > 0.5)
+        rewards = self.spec.rewards
+        return Task(self.values[_goal_states(self.spec), g, STAY] > (rewards.desired + rewards.undesired) / 2)
 
     # algebra (Theorem 2) ------------------------------------------------------------
     def _check(self, other: Any) -> "EVF":

@@ -42,7 +42,7 @@ from .expr import LogicError, check_name
 from .library_file import LibraryError, read_library, write_library
 from .minimise import Product, conflicting_goals, library_bits, products_expr, sum_of_products
 from .tasks import Task, as_bits
-from .world import STAY, FourRooms
+from .world import FourRooms
 
 __all__ = [
     "LibraryError",
@@ -198,12 +198,6 @@ def solvable(target: Task, learned: Mapping[str, Task], *, minimise: bool | None
     return Solvability(True, expr, None, None, products)
 
 
-def _evf_task(env: FourRooms, evf: EVF) -> Task:
-    """The task an EVF solves, read off the EVF itself: ``Q̄(g, g, STAY) = r(g)``."""
-    g = np.arange(env.n_goals)
-    return Task(evf.values[env.model.goal_states, g, STAY] > 0.5)
-
-
 # ---------------------------------------------------------------------------------------
 # The library
 # ---------------------------------------------------------------------------------------
@@ -265,7 +259,7 @@ class SkillLibrary:
         for name, evf in evfs.items():
             if evf.spec != lib.spec:
                 raise LibraryError(f"skill {name!r} belongs to a different world (map, goals, slips or γ)")
-            task = _evf_task(env, evf) if tasks is None else Task(as_bits(tasks[name], env.n_goals))
+            task = evf.task() if tasks is None else Task(as_bits(tasks[name], env.n_goals))
             lib.add(task, evf, name=name)
         return lib
 

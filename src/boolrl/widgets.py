@@ -33,7 +33,6 @@ from typing import Any
 
 import ipywidgets as W
 import numpy as np
-import sympy
 
 from .evf import EVF
 from .expr import ParseError, parse, to_latex, to_text
@@ -42,7 +41,7 @@ from .minimise import sop
 from .planning import evaluate, solve_evf, solve_q
 from .plotting import PALETTE, ValueMap, returns_vs_slip, to_png
 from .tasks import Task, as_bits, base_tasks
-from .world import FourRooms
+from .world import FourRooms, WorldError
 
 __all__ = [
     "WidgetError",
@@ -133,13 +132,10 @@ class _MapView:
 
 
 def _goal_index(env: FourRooms, goal: int | tuple[int, int]) -> int:
-    if isinstance(goal, tuple):
-        if goal not in env.goals:
-            raise WidgetError(f"{goal} is not a goal of this world")
-        return env.goals.index(goal)
-    if isinstance(goal, bool) or not isinstance(goal, (int, np.integer)) or not 0 <= goal < env.n_goals:
-        raise WidgetError(f"goal must be an index in 0..{env.n_goals - 1} or a (row, col) goal, got {goal!r}")
-    return int(goal)
+    try:
+        return env.goal_index(goal)
+    except WorldError as err:
+        raise WidgetError(str(err)) from None
 
 
 # Desired goals in the palette's blue, other goals grey, walls dark: as on the plots.

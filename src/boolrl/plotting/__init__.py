@@ -51,6 +51,3 @@ __all__ = [
     "slip_gap",
     "to_png",
 ]
-
-# Kept only because boolrl.widgets still imports it (remove once widgets calls EVF.task()).
-task_of = lambda env, evf: evf.task().bits  # noqa: E731

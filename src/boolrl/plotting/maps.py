@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 
 from ..evf import EVF
 from ..tasks import as_bits
-from ..world import DOWN, LEFT, RIGHT, STAY, UP, FourRooms, check_world
+from ..world import DOWN, LEFT, RIGHT, STAY, UP, FourRooms, WorldError, check_world
 from .style import PALETTE, VALUE_CMAP, PlottingError, new_axes, new_figure, to_png
 
 __all__ = ["ValueMap", "arrow_field", "value_grid", "draw_map", "plot_value_map", "value_colorbar", "figure1"]
@@ -91,13 +91,10 @@ def _q_of(env: FourRooms, source: EVF | np.ndarray, goal: int | tuple[int, int] 
             raise PlottingError("the EVF does not belong to this world")
         if goal is None:
             return source.q()
-        if isinstance(goal, tuple):
-            if goal not in env.goals:
-                raise PlottingError(f"{goal} is not a goal of this world")
-            goal = env.goals.index(goal)
-        if isinstance(goal, bool) or not isinstance(goal, (int, np.integer)) or not 0 <= goal < env.n_goals:
-            raise PlottingError(f"goal must be a goal index in 0..{env.n_goals - 1} or a (row, col) goal, got {goal!r}")
-        return source.values[:, int(goal), :]
+        try:
+            return source.values[:, env.goal_index(goal), :]
+        except WorldError as err:
+            raise PlottingError(str(err)) from None
     if goal is not None:
         raise PlottingError("goal= needs an EVF (a Q array has no goal axis)")
     q = np.asarray(source, dtype=float)
