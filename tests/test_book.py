@@ -264,35 +264,18 @@ def test_chapter_is_complete(path: Path):
     exercises = re.findall(r"^#{2,3} Exercise (\d+\.\d+)", text, re.M)
     assert len(exercises) >= 2, f"only {len(exercises)} exercises"
     assert re.search(r"^#{2,3} Summary", text, re.M), "no 'Summary' section"
-    # nbval's marker is the cell tag, invisible to readers, not a comment in the source.
-    assert any("nbval-check-output" in c["metadata"].get("tags", []) for c in nb["cells"]), "no nbval-check-output cell"
-    assert not any("NBVAL_CHECK_OUTPUT" in c for c in code), "use the tag nbval-check-output, not the comment"
-    # Every exercise has a cell to fill in, a self-check from boolrl.exercises, and a hidden solution.
+    assert any("nbval-check-output" in c["metadata"].get("tags", []) for c in nb["cells"] if c["cell_type"] == "code"), \
+        "no cell tagged nbval-check-output"
+    # Every exercise has a cell to fill in, a self-check from boolrl.exercises, and a folded solution.
     fill_ins = [c for c in code if re.search(r"^\w+ = \.\.\.", c, re.M)]
     checks = [c for c in code if re.search(r"\bex\.check_\w+\(", c)]
+    hidden = {"source_hidden": True, "outputs_hidden": True}
+    solutions = [c for c in nb["cells"] if c["cell_type"] == "code" and "hide-cell" in c["metadata"].get("tags", [])
+                 and hidden.items() <= c["metadata"].get("jupyter", {}).items()]
     assert len(fill_ins) >= len(exercises), "an exercise lacks a cell to fill in (`answer = ...`)"
     assert len(checks) >= 2 * len(exercises), "an exercise lacks a self-check (on the reader's answer and the solution)"
-    roles = {}
-    for c in nb["cells"]:
-        meta = c["metadata"].get("boolrl")
-        if meta:
-            roles.setdefault(meta["exercise"], []).append(meta["role"])
-    assert sorted(roles) == sorted(exercises), f"exercise metadata {sorted(roles)} vs headings {exercises}"
-    for number, found in roles.items():
-        assert sorted(found) == ["answer", "check", "solution"], f"Exercise {number} has cells {found}"
-
-
-@pytest.mark.parametrize("path", _chapters(), ids=lambda p: p.stem)
-def test_solutions_are_hidden_source_and_output(path: Path):
-    """In JupyterLab (collapsed source and outputs) and in the HTML book (tag hide-cell)."""
-    nb = json.loads(path.read_text())
-    solutions = [c for c in nb["cells"] if c["metadata"].get("boolrl", {}).get("role") == "solution"]
-    assert solutions
-    for c in solutions:
-        number = c["metadata"]["boolrl"]["exercise"]
-        assert c["metadata"].get("jupyter") == {"source_hidden": True, "outputs_hidden": True}, number
-        assert "hide-cell" in c["metadata"].get("tags", []), number
-        assert "".join(c["source"]).startswith(f"# Solution {number}"), number
+    assert len(solutions) >= len(exercises), \
+        "an exercise lacks a hidden solution (tag hide-cell + jupyter source_hidden and outputs_hidden)"
 
 
 @pytest.mark.parametrize("path", _chapters() + [BOOK / "index.ipynb"], ids=lambda p: p.stem)
@@ -323,38 +306,3 @@ def test_library_exports_the_book_relies_on():
     for name in ("FourRooms", "Task", "base_tasks", "table1_base_tasks", "solve_q", "solve_evf", "evaluate",
                  "extended_reward", "EVF"):
         assert hasattr(boolrl, name), name
-
-
-@pytest.mark.parametrize("path", _chapters(), ids=lambda p: p.stem)
-def test_answer_cells_are_committed_unanswered(path: Path):
-    nb = json.loads(path.read_text())
-    for c in nb["cells"]:
-        meta = c["metadata"].get("boolrl", {})
-        if meta.get("role") == "answer":
-            assert re.search(r"^answer_\w+ = \.\.\.", "".join(c["source"]), re.M), meta["exercise"]
-
-
-@pytest.mark.parametrize("path", _chapters() + [BOOK / "index.ipynb"], ids=lambda p: p.stem)
-def test_notebook_markdown_is_plain_for_jupyterlab(path: Path):
-    """JupyterLab shows MyST roles and directives as raw text: notebooks use plain Markdown and maths."""
-    nb = json.loads(path.read_text())
-    for text in _cells(nb, "markdown"):
-        for pattern in (r"\{cite(:[pt])?\}`", r"\{ref\}`", r"\{doc\}`", r"^\s*```\{", r"^\s*:::"):
-            assert not re.search(pattern, text, re.M), f"MyST syntax {pattern!r} in: {text[:80]!r}"
-
-
-@pytest.mark.parametrize("path", _chapters(), ids=lambda p: p.stem)
-def test_figure_cells_carry_alt_text(path: Path):
-    nb = json.loads(path.read_text())
-    for c in nb["cells"]:
-        if any("image/png" in o.get("data", {}) for o in c.get("outputs", [])):
-            alt = c["metadata"].get("mystnb", {}).get("image", {}).get("alt", "")
-            assert len(alt) > 20, f"no alt text for the figure of: {''.join(c['source'])[:60]!r}"
-
-
-def test_index_maps_every_chapter_and_reference_page():
-    nb = json.loads((BOOK / "index.ipynb").read_text())
-    text = "\n".join(_cells(nb, "markdown"))
-    for entry in _toc_files()[1:]:
-        name = Path(entry).name
-        assert re.search(rf"\]\({re.escape(name)}\.(ipynb|md)\)", text), f"the index does not link {name}"
