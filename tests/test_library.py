@@ -142,7 +142,7 @@ def test_not_a_library_and_pickles_are_rejected(env, tmp_path):
 def test_add_rejects_bad_skills(env, library):
     lib = SkillLibrary(env)
     t = base_tasks(40)[0]
-    e = library.evfs["M0"]
+    e = library.evfs["M_a"]
     lib.add(t, e, name="A")
     with pytest.raises(LibraryError, match="already"):
         lib.add(t, e, name="A")
@@ -163,7 +163,7 @@ def test_add_rejects_bad_skills(env, library):
 @pytest.mark.parametrize("bad", ["true", "false", "True", "False", "not", "and", "or", "lambda", "None", "class",
                                  "a b", "__x", "__class__", "", "1a", "é", "M-1", 3, b"A"])
 def test_names_the_expression_language_cannot_use_are_refused_everywhere(env, library, bad):
-    t, e = base_tasks(40)[0], library.evfs["M0"]
+    t, e = base_tasks(40)[0], library.evfs["M_a"]
     with pytest.raises(LibraryError, match="identifier usable in expressions"):
         SkillLibrary(env).add(t, e, name=bad)
     with pytest.raises(LibraryError, match="identifier usable in expressions"):
@@ -175,7 +175,7 @@ def test_every_accepted_name_parses_back_as_that_variable(env, library):
 
     lib = SkillLibrary(env)
     for name in ["A", "M_a", "_private", "x1", "Trueish", "nota", "or_"]:
-        lib.add(base_tasks(40)[0], library.evfs["M0"], name=name)
+        lib.add(base_tasks(40)[0], library.evfs["M_a"], name=name)
         assert {s.name for s in boolrl.parse(name).free_symbols} == {name}
         assert lib.task_of(name) == base_tasks(40)[0]
 
@@ -265,3 +265,15 @@ def test_from_evfs_reads_tasks_off_the_evfs_and_checks_the_world(env, exact):
         SkillLibrary.from_evfs(exact.evfs, env, {"A": Task.full(40)})
     with pytest.raises(LibraryError, match="different world"):
         SkillLibrary.from_evfs(exact.evfs, FourRooms(slip_prob=0.1))
+
+
+def test_skill_names_follow_the_books_m_a_m_b_convention():
+    from boolrl.expr import is_valid_name
+    from boolrl.library import skill_name
+
+    assert [skill_name(i) for i in (0, 1, 5, 25, 26, 27, 51, 52)] == \
+        ["M_a", "M_b", "M_f", "M_z", "M_aa", "M_ab", "M_az", "M_ba"]
+    names = [skill_name(i) for i in range(1000)]
+    assert len(set(names)) == 1000 and all(is_valid_name(n) for n in names)
+    with pytest.raises(LibraryError):
+        skill_name(-1)

@@ -172,6 +172,7 @@ def test_coverage_plan_on_the_40_goal_world_learns_no_more_than_the_sop_plan():
 
 def test_decisions_say_what_they_are():
     import boolrl
+    from boolrl.library import skill_name
     from boolrl.lifelong import MASK_TEXT, DecisionKind
 
     assert boolrl.run_lifelong is run_lifelong and boolrl.run_maxqinit is run_maxqinit
@@ -181,7 +182,7 @@ def test_decisions_say_what_they_are():
         learned = {}
         for task, d in zip(tasks, plan):
             if d.kind is DecisionKind.LEARN:
-                assert d.learn and d.text == d.skill == f"M{len(learned)}" and d.expression is None
+                assert d.learn and d.text == d.skill == skill_name(len(learned)) and d.expression is None
                 learned[d.skill] = task
                 continue
             assert not d.learn and d.kind is composed_kind and d.skill is None

@@ -23,7 +23,7 @@ def env():
 
 @pytest.fixture(scope="module")
 def bases():
-    return dict(zip("ABCDEF", boolrl.base_tasks(40)))
+    return dict(zip(["M_a", "M_b", "M_c", "M_d", "M_e", "M_f"], boolrl.base_tasks(40)))
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +55,7 @@ def _assert_exact(env, composed, task, view):
 
 
 def test_default_library_is_the_exact_base_tasks(env, library, bases):
-    assert library.names == list("ABCDEF")
+    assert library.names == ["M_a", "M_b", "M_c", "M_d", "M_e", "M_f"]
     for name, task in bases.items():
         assert library.tasks[name] == task
         np.testing.assert_allclose(library.evfs[name].values, boolrl.solve_evf(env, task).values, atol=1e-12)
@@ -120,7 +120,7 @@ def test_toggler_empty_target(env, toggler):
 def test_toggler_shows_why_a_target_is_not_solvable(env, bases):
     lib = boolrl.SkillLibrary.from_evfs({n: boolrl.solve_evf(env, t) for n, t in list(bases.items())[:2]}, env)
     tog = Wd.GoalToggler(lib)
-    target = boolrl.Task.from_goals(env.goals, [(1, 1)])  # label 1: desired by neither A nor B
+    target = boolrl.Task.from_goals(env.goals, [(1, 1)])  # label 1: desired by neither M_a nor M_b
     tog.set_task(target)
     assert not tog.solvability.ok
     assert tog.expression is None and tog.composed is None
@@ -142,7 +142,7 @@ def test_expression_box_contract_and_default(env, box, bases):
     assert "boolrl-expr-apply" in _classes(box.apply) and isinstance(box.apply, W.Button)
     assert "boolrl-error" in _classes(box.error_html) and box.error_html.value == ""
     assert "boolrl-valuemap" in _classes(box.view.image)
-    A, B, C = bases["A"], bases["B"], bases["C"]
+    A, B, C = bases["M_a"], bases["M_b"], bases["M_c"]
     target = A & ~(B | C)
     assert box.task == target and box.error == ""
     _assert_exact(env, box.composed, target, box.view)
@@ -151,18 +151,18 @@ def test_expression_box_contract_and_default(env, box, bases):
 
 def test_typing_an_expression_updates_everything(env, box, bases):
     png = box.image_bytes
-    box.text.value = "~D | (E & not F)"  # Enter in the browser syncs the value
-    target = ~bases["D"] | (bases["E"] & ~bases["F"])
+    box.text.value = "~M_d | (M_e & not M_f)"  # Enter in the browser syncs the value
+    target = ~bases["M_d"] | (bases["M_e"] & ~bases["M_f"])
     assert box.error == "" and box.task == target
-    assert {str(s) for s in box.expression.free_symbols} == {"D", "E", "F"}
+    assert {str(s) for s in box.expression.free_symbols} == {"M_d", "M_e", "M_f"}
     assert box.image_bytes != png and box.view.image.value == box.image_bytes
     _assert_exact(env, box.composed, target, box.view)
-    box.text.value = "A"
+    box.text.value = "M_a"
     box.apply.click()  # the button evaluates too
-    assert box.task == bases["A"] and box.error == ""
+    assert box.task == bases["M_a"] and box.error == ""
 
 
-@pytest.mark.parametrize("text, needle", [("A & (B |", "position"), ("A & Z", "Z"), ("", "")])
+@pytest.mark.parametrize("text, needle", [("M_a & (M_b |", "position"), ("M_a & Z", "Z"), ("", "")])
 def test_bad_expression_keeps_state_and_shows_error(box, text, needle):
     state = (box.expression, box.task, box.composed, box.image_bytes, box.view.image.value)
     box.text.value = text
@@ -170,19 +170,19 @@ def test_bad_expression_keeps_state_and_shows_error(box, text, needle):
     assert box.error_html.value and "boolrl-error" in _classes(box.error_html)
     after = (box.expression, box.task, box.composed, box.image_bytes, box.view.image.value)
     assert all(a is b for a, b in zip(state, after))
-    box.text.value = "B"
+    box.text.value = "M_b"
     assert box.error == "" and box.error_html.value == ""
 
 
 def test_parse_error_points_at_the_position(box):
-    box.text.value = "A & & B"
+    box.text.value = "M_a & & M_b"
     assert "^" in box.error_html.value
     caret_line = box.error_html.value.split("\n")[-1]
-    assert caret_line.index("^") == 4
+    assert caret_line.index("^") == 6  # under the second "&" of "M_a & & M_b"
 
 
 def test_slip_slider(bases):
-    tasks = [bases["A"] | bases["B"], ~bases["C"]]
+    tasks = [bases["M_a"] | bases["M_b"], ~bases["M_c"]]
     s = Wd.SlipSlider(tasks, slips=(0.0, 0.3))
     assert "boolrl-slip-slider" in _classes(s.widget)
     opt0, comp0 = s.results[0.0]
@@ -210,7 +210,7 @@ def test_measure_toggle_ms(toggler):
 
 @pytest.mark.parametrize("bad", ["__x", "true", "lambda", "a b"])
 def test_widgets_refuse_bad_skill_names_at_construction(env, library, bad):
-    evfs = {bad: library.evfs["A"]}
+    evfs = {bad: library.evfs["M_a"]}
     with pytest.raises(boolrl.LibraryError, match="identifier usable in expressions"):
         Wd.GoalToggler(evfs)
     with pytest.raises(boolrl.LibraryError, match="identifier usable in expressions"):
@@ -226,4 +226,4 @@ def test_programmatic_non_text_gives_the_inline_error(box, value):
     assert box.submit(value) is False
     assert "expected text" in box.error and type(value).__name__ in box.error_html.value
     assert all(a is b for a, b in zip(state, (box.expression, box.task, box.composed, box.image_bytes)))
-    assert box.submit("B", force=True) and box.error == ""
+    assert box.submit("M_b", force=True) and box.error == ""

@@ -201,6 +201,22 @@ def solvable(target: Task, learned: Mapping[str, Task], *, minimise: bool | None
 # ---------------------------------------------------------------------------------------
 # The library
 # ---------------------------------------------------------------------------------------
+def skill_name(i: int) -> str:
+    """The book's name of the ``i``-th skill (from 0): ``M_a`` … ``M_z``, then ``M_aa``, ``M_ab``, ….
+
+    The paper writes its base tasks M_a … M_f (Figure 1); the lifelong agent, the widgets and
+    the command line name the skills they learn the same way, in the order learned.
+    """
+    if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or i < 0:
+        raise LibraryError(f"a skill index is a whole number >= 0, got {i!r}")
+    letters = ""
+    i = int(i) + 1
+    while i:
+        i, r = divmod(i - 1, 26)
+        letters = "abcdefghijklmnopqrstuvwxyz"[r] + letters
+    return f"M_{letters}"
+
+
 class SkillLibrary:
     """Named skills of one world — task vectors and their learned EVFs — and what they compose.
 
@@ -216,8 +232,8 @@ class SkillLibrary:
     >>> lib = boolrl.SkillLibrary(env)
     >>> for t in boolrl.base_tasks(env.n_goals)[:2]:
     ...     _ = lib.add(t, boolrl.solve_evf(env, t))
-    >>> lib.names, lib.solvable(lib.task_of("M0 & ~M1")).ok
-    (['M0', 'M1'], True)
+    >>> lib.names, lib.solvable(lib.task_of("M_a & ~M_b")).ok
+    (['M_a', 'M_b'], True)
     """
 
     def __init__(self, env: FourRooms):
@@ -283,8 +299,8 @@ class SkillLibrary:
         return dict(zip(self._names, self._evfs))
 
     def next_name(self) -> str:
-        """``M0``, ``M1``, … — the default name of the next skill."""
-        return f"M{len(self)}"
+        """``M_a``, ``M_b``, … — the default name of the next skill (see :func:`skill_name`)."""
+        return skill_name(len(self))
 
     def add(self, task: Task, evf: EVF, name: str | None = None) -> str:
         """Add a learned skill; returns its name (default :meth:`next_name`)."""

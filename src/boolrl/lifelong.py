@@ -24,7 +24,7 @@ import numpy as np
 
 from .evf import EVF
 from .learning import UntilClose, UntilGreedyOptimal, goql, maxq_init, q_learning
-from .library import LibraryError, SkillLibrary, solvable
+from .library import LibraryError, SkillLibrary, skill_name, solvable
 from .minimise import products_text
 from .planning import evaluate, solve_q
 from .tasks import Task, base_tasks
@@ -249,8 +249,8 @@ def plan_lifelong(tasks: list[Task], names: list[str] | None = None, *,
     Whether a task can be composed depends only on the task vectors already learned,
     never on the learned values, so the whole lifetime's decisions are known before any
     learning — which lets :func:`run_lifelong` learn all of a batch of lifetimes' tasks in
-    one lockstep batch. Skills are named ``names[k]`` for the k-th task (default ``M0``,
-    ``M1``, … in the order learned, as :meth:`SkillLibrary.next_name` does).
+    one lockstep batch. Skills are named ``names[k]`` for the k-th task (default ``M_a``,
+    ``M_b``, … in the order learned, as :meth:`SkillLibrary.next_name` does).
     """
     if test not in ("sop", "coverage"):
         raise LibraryError(f"test must be 'sop' or 'coverage', got {test!r}")
@@ -264,7 +264,7 @@ def plan_lifelong(tasks: list[Task], names: list[str] | None = None, *,
             out.append(Decision(DecisionKind.COMPOSE, expression=products_text(check.products),
                                 products=check.products))
         else:
-            name = names[i] if names else f"M{len(learned)}"
+            name = names[i] if names else skill_name(len(learned))
             learned[name] = task
             out.append(Decision(DecisionKind.LEARN, skill=name))
     return out

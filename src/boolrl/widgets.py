@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import html
 import statistics
-import string
 import time
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -36,7 +35,7 @@ import numpy as np
 
 from .evf import EVF
 from .expr import ParseError, parse, to_latex, to_text
-from .library import SkillLibrary
+from .library import SkillLibrary, skill_name
 from .minimise import sop
 from .planning import evaluate, solve_evf, solve_q
 from .plotting import PALETTE, ValueMap, returns_vs_slip, to_png
@@ -63,13 +62,13 @@ class WidgetError(ValueError):
 
 
 def default_library(env: FourRooms | None = None, names: Sequence[str] | None = None) -> SkillLibrary:
-    """The base tasks of a world (:func:`boolrl.base_tasks`), solved exactly, named A, B, ….
+    """The base tasks of a world (:func:`boolrl.base_tasks`), solved exactly, named M_a, M_b, ….
 
     For the default 40-goal world these are the paper's six base tasks (Figure 1 (a)–(f)).
     """
     env = FourRooms() if env is None else env
     tasks = base_tasks(env.n_goals)
-    names = list(names) if names is not None else list(string.ascii_uppercase[: len(tasks)])
+    names = list(names) if names is not None else [skill_name(i) for i in range(len(tasks))]
     if len(names) != len(tasks):
         raise WidgetError(f"need {len(tasks)} names for the base tasks, got {len(names)}")
     evfs = {n: solve_evf(env, t) for n, t in zip(names, tasks)}
@@ -276,7 +275,7 @@ class ExpressionBox(_Displayable):
         Default :func:`default_library` (``A`` … ``F``).
     env : FourRooms, optional
     expression : str
-        The starting expression; default ``"A & ~(B | C)"`` (or the first name for other libraries).
+        The starting expression; default ``"M_a & ~(M_b | M_c)"`` (the first three names; the first name alone for smaller libraries).
 
     Attributes
     ----------
@@ -300,8 +299,9 @@ class ExpressionBox(_Displayable):
         self.env = self.library.env
         names = self.library.names
         if expression is None:
-            expression = "A & ~(B | C)" if {"A", "B", "C"} <= set(names) else names[0]
-        self.text = W.Text(value=expression, continuous_update=False, placeholder="e.g. A & ~(B | C)",
+            first = names[:3]
+            expression = f"{first[0]} & ~({first[1]} | {first[2]})" if len(first) == 3 else names[0]
+        self.text = W.Text(value=expression, continuous_update=False, placeholder=f"e.g. {expression}",
                            description="expression", layout=W.Layout(width="26em"))
         self.text.add_class("boolrl-expr-input")
         self.apply = W.Button(description="compose", button_style="primary", layout=W.Layout(width="7em"))
@@ -422,7 +422,7 @@ class SlipSlider(_Displayable):
         if not self.slips or any(not 0 <= s <= 1 for s in self.slips):
             raise WidgetError("slips must be probabilities in [0, 1]")
         self._gamma = gamma
-        names = list(string.ascii_uppercase[: len(base_tasks(G))])
+        names = [skill_name(i) for i in range(len(base_tasks(G)))]
         bases = dict(zip(names, base_tasks(G)))
         self._expressions = [sop(t, bases) for t in self.tasks]
         self._bases = bases
