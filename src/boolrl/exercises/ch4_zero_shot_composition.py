@@ -1,0 +1,108 @@
+"""Chapter 4, zero-shot composition: Theorem 2 by hand, and where a small library's bound goes wrong."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from .. import FourRooms, Task, compose, library_evfs, solve_evf
+from .common import (ExerciseSetupError, Verdict, evf_answer, goal_cells, self_check, sentence, unanswered,
+                     verdict, world)
+
+__all__ = ["check_composition", "check_wrong_goals"]
+
+
+@self_check('4.1')
+def check_composition(answer: Any, task: Task, env: FourRooms | None = None, atol: float = 1e-9) -> Verdict:
+    """Check an EVF composed by hand (Theorem 2) against the planner's ``Q̄*`` of the composed task.
+
+    Parameters
+    ----------
+    answer : EVF or ndarray, shape (S, G, A)
+        The reader's composed ``Q̄``.
+    task : Task
+        The task the composition stands for (e.g. ``m_a & ~m_b``); by Theorem 3 the
+        composed EVF must equal ``solve_evf(env, task)``.
+    env : FourRooms, optional
+    atol : float
+    """
+    name = "check_composition"
+    env = world(env)
+    arr = evf_answer(answer, env, name)
+    if isinstance(arr, Verdict):
+        return arr
+    exact = solve_evf(env, task)
+    err = np.abs(arr - exact.values)
+    if err.max() <= atol:
+        return verdict(True, f"Your composed Q̄ equals the optimal EVF of the composed task "
+                              f"(solve_evf) to within {atol:g}: Theorem 3 at work.", name)
+    hints = []
+    if (arr < -atol).any():
+        hints.append("some values are negative, but every Q̄ here lies between 0 and Q̄_MAX: negation is "
+                     "Q̄_MAX − Q̄, not −Q̄")
+    elif (arr > exact.upper + atol).any():
+        hints.append("some values exceed Q̄_MAX: negation is Q̄_MAX − Q̄, not 1 − Q̄ (Q̄_MAX is not 1 away "
+                     "from the goal)")
+    bad_goals = np.flatnonzero(err.max(axis=(0, 2)) > atol)
+    desired = task.bits[bad_goals]
+    if desired.all():
+        where = "the composed task desires these goals, so Q̄ should equal Q̄_MAX there"
+    elif not desired.any():
+        where = "the composed task does not desire these goals, so Q̄ should be 0 there"
+    else:
+        where = "it is wrong at goals the task desires and at goals it does not"
+    first = env.goals[bad_goals[0]]
+    hint = (" Hint: " + sentence(hints)) if hints else ""
+    return verdict(False, f"Wrong at {len(bad_goals)} of {env.n_goals} goals, e.g. g = {first}: {where}.{hint}",
+                    name)
+
+
+@self_check('4.2')
+def check_wrong_goals(answer: Any, expression: str, learned: Mapping[str, Task],
+                      env: FourRooms | None = None) -> Verdict:
+    """Check the goals at which a composition over a small library goes wrong without ``Q̄_MAX``.
+
+    The library's EVFs are the exact ones of the ``learned`` tasks, with bounds taken from
+    the library itself (:func:`boolrl.library_evfs`: ``Q̄_MAX`` := their OR). The check
+    composes ``expression`` over them, compares goal by goal with the planner's EVF of the
+    task the expression denotes, and expects ``answer`` to list exactly the goal cells
+    where the two differ.
+
+    Parameters
+    ----------
+    answer : collection of (row, col)
+    expression : str
+        Over the names of ``learned``.
+    learned : mapping of name → Task
+    env : FourRooms, optional
+    """
+
+    name = "check_wrong_goals"
+    env = world(env)
+    if not learned:
+        raise ExerciseSetupError("the library must hold at least one task")
+    if (v := unanswered(answer, name, "a list of goal cells (row, col)")) is not None:
+        return v
+    mine = goal_cells(answer, env, name)
+    if isinstance(mine, Verdict):
+        return mine
+    target = compose(expression, dict(learned))
+    library = library_evfs({n: solve_evf(env, t) for n, t in learned.items()})
+    composed = compose(expression, library)
+    exact = solve_evf(env, target)
+    wrong = set(np.flatnonzero(np.abs(composed.values - exact.values).max(axis=(0, 2)) > 1e-9).tolist())
+    if mine == wrong:
+        return verdict(True, f"The composition is wrong at exactly these {len(wrong)} goals: the task desires "
+                              "them, but no learned task does, so the library's Q̄_MAX is 0 there.", name)
+    missing, extra = sorted(wrong - mine), sorted(mine - wrong)
+    parts = []
+    if missing:
+        parts.append(f"you missed {len(missing)} goal(s), e.g. {env.goals[missing[0]]}")
+    if extra:
+        g = extra[0]
+        why = ("the composed task does not desire it, and 0 is right there" if not target.bits[g]
+               else "a learned task desires it, so the library knows Q̄_MAX there")
+        parts.append(f"the composition is right at {env.goals[g]}: {why}")
+    return verdict(False, sentence(parts), name)

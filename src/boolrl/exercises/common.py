@@ -1,0 +1,205 @@
+"""What every self-check shares: the verdict, strict mode, and the helpers that read answers.
+
+A check is a function ``check_*(answer, ...) -> Verdict`` decorated with
+:func:`self_check`, which records the book exercise it serves and applies strict mode in
+one place. The checks themselves never raise on a wrong answer; they raise
+:class:`ExerciseSetupError` only when the *question* is malformed.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any, TypeVar
+
+import numpy as np
+
+from .. import ACTIONS, EVF, FourRooms, Task
+
+STRICT_ENV = "BOOLRL_EXERCISES"
+"""Environment variable: ``BOOLRL_EXERCISES=strict`` makes every wrong or unanswered check raise."""
+
+
+class ExerciseFailed(AssertionError):
+    """A wrong or missing answer in strict mode; the message starts with the exercise ("Exercise 5.3: …")."""
+
+
+class ExerciseSetupError(ValueError):
+    """A check was called with a bad *question* (not a bad answer): e.g. a cell that is a wall."""
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The outcome of a self-check.
+
+    Attributes
+    ----------
+    ok : bool
+        True when the answer is right.
+    message : str
+        A sentence for the reader: confirmation, or what is wrong.
+    check : str
+        The name of the check function that produced it.
+    exercise : str or None
+        The book's exercise number ("5.3") the check serves, or None for a check that
+        serves no numbered exercise.
+    """
+
+    ok: bool
+    message: str
+    check: str
+    exercise: str | None = None
+
+    def __bool__(self) -> bool:
+        return self.ok
+
+    def __str__(self) -> str:
+        return ("✔ Right. " if self.ok else "✘ Not yet. ") + self.message
+
+    __repr__ = __str__
+
+    @property
+    def label(self) -> str:
+        """"Exercise 5.3" when the exercise is known, else the check's name."""
+        return f"Exercise {self.exercise}" if self.exercise else self.check
+
+    def require(self) -> Verdict:
+        """Strict mode for this one verdict: raise :class:`ExerciseFailed` unless it is right.
+
+        Returns
+        -------
+        Verdict
+            ``self``, when it is right.
+        """
+        if not self.ok:
+            raise ExerciseFailed(f"{self.label}: {self}")
+        return self
+
+
+def strict_mode() -> bool:
+    """True when ``BOOLRL_EXERCISES=strict`` is set (read at every call, so it can be set late)."""
+    return os.environ.get(STRICT_ENV, "").strip().lower() == "strict"
+
+
+CheckFunction = TypeVar("CheckFunction", bound=Callable[..., Verdict])
+
+
+def self_check(exercise: str | None) -> Callable[[CheckFunction], CheckFunction]:
+    """Decorate a check: label its verdicts with the book's ``exercise`` number, apply strict mode.
+
+    The number is the book's (``"1.2"`` for Exercise 1.2); the tests compare it with the
+    chapters' exercise metadata. The decorated function keeps its name, docstring and
+    signature and gains an attribute ``exercise``.
+    """
+    def decorate(check: CheckFunction) -> CheckFunction:
+        @functools.wraps(check)
+        def run(*args: Any, **kwargs: Any) -> Verdict:
+            verdict = replace(check(*args, **kwargs), exercise=exercise)
+            if strict_mode():
+                verdict.require()
+            return verdict
+
+        run.exercise = exercise  # type: ignore[attr-defined]
+        return run  # type: ignore[return-value]
+
+    return decorate
+
+
+# ----------------------------------------------------------------------------- helpers
+def verdict(ok: bool, message: str, check: str) -> Verdict:
+    """A verdict from check ``check`` (its exercise number is added by :func:`self_check`)."""
+    return Verdict(bool(ok), message, check)
+
+
+def unanswered(answer: Any, check: str, what: str) -> Verdict | None:
+    """The "not answered yet" verdict when ``answer`` is ``...``, else None."""
+    if answer is Ellipsis:
+        return verdict(False, f"Not answered yet: replace `...` with {what}.", check)
+    return None
+
+
+def world(env: FourRooms | None, slip_prob: float | None = None) -> FourRooms:
+    """The world a question is asked in (default: the 40-goal Four Rooms)."""
+    if env is None:
+        return FourRooms(slip_prob=0.0 if slip_prob is None else slip_prob)
+    if not isinstance(env, FourRooms):
+        raise ExerciseSetupError(f"env must be a FourRooms world, got {type(env).__name__}")
+    return env
+
+
+def state_index(env: FourRooms, cell: Any, what: str) -> int:
+    """The state index of a (row, col) cell of the question; a wall is a setup error."""
+    try:
+        return env.state_of(cell)
+    except ValueError as err:
+        raise ExerciseSetupError(f"{what}: {err}") from None
+
+
+def fmt(x: float) -> str:
+    """A number in four significant digits."""
+    return f"{x:.4g}"
+
+
+def sentence(parts: list[str]) -> str:
+    """Join clauses into one sentence: first letter upper-case, one final full stop."""
+    text = "; ".join(parts)
+    text = text[:1].upper() + text[1:]
+    return text if text.endswith((".", "?", "!")) else text + "."
+
+
+def is_int(x: Any) -> bool:
+    """True for Python and numpy integers, but not for bools."""
+    return not isinstance(x, bool) and isinstance(x, (int, np.integer))
+
+
+def as_task(x: Any, n_goals: int) -> Task | str:
+    """The answer as a Task, or a sentence saying why it is not one."""
+    if isinstance(x, Task):
+        t = x
+    else:
+        try:
+            t = Task(x)
+        except (TypeError, ValueError) as err:
+            return f"it is not a task ({err})"
+    if t.n_goals != n_goals:
+        return f"it has {t.n_goals} goals, not {n_goals}"
+    return t
+
+
+def goal_cells(answer: Any, env: FourRooms, check: str) -> set[int] | Verdict:
+    """A collection of goal cells as goal indices, or a Verdict saying why it is not one."""
+    try:
+        items = list(answer)
+    except TypeError:
+        return verdict(False, f"The answer should be a list of goal cells (row, col), got a "
+                              f"{type(answer).__name__}.", check)
+    out: set[int] = set()
+    for item in items:
+        try:
+            cell = (int(item[0]), int(item[1]))
+            if len(item) != 2:
+                raise ValueError
+        except (TypeError, ValueError, IndexError):
+            return verdict(False, f"{item!r} is not a (row, col) cell.", check)
+        if cell not in env.goals:
+            return verdict(False, f"{cell} is not one of the world's goals.", check)
+        out.add(env.goals.index(cell))
+    return out
+
+
+def evf_answer(answer: Any, env: FourRooms, check: str) -> np.ndarray | Verdict:
+    """An answer that should be an EVF or an (S, G, A) array, as a float array, or a Verdict why not."""
+    shape = (env.n_states, env.n_goals, len(ACTIONS))
+    if (v := unanswered(answer, check, f"an array of shape {shape}")) is not None:
+        return v
+    try:
+        arr = np.asarray(answer.values if isinstance(answer, EVF) else answer, dtype=float)
+    except (TypeError, ValueError):
+        return verdict(False, f"The answer should be an array (or EVF), got {type(answer).__name__}.", check)
+    if arr.shape != shape:
+        return verdict(False, f"Q̄ has shape (S, G, A) = {shape}, yours has shape {arr.shape}.", check)
+    if not np.isfinite(arr).all():
+        return verdict(False, "Your Q̄ contains NaN or infinite values.", check)
+    return arr
