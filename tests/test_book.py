@@ -1,5 +1,5 @@
-"""The book: its self-checks accept right answers and explain wrong ones; its chapters are
-complete (objectives, exercises, summary), listed in the toc, and committed executed.
+"""The book: its chapters are complete (objectives, exercises, summary), listed in the toc,
+and committed executed. (The self-checks' own tests are in tests/exercises/.)
 
 The notebooks themselves are re-executed by nbval (``pytest`` collects ``book/*.ipynb``);
 these tests read the committed files only, so they are fast.
@@ -11,13 +11,10 @@ import json
 import re
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
 
 import boolrl
-from boolrl import exercises as ex
-from boolrl import RIGHT, STAY, UP, FourRooms, Task, base_tasks, solve_evf, solve_q, table1_base_tasks
 
 ROOT = Path(__file__).resolve().parents[1]
 BOOK = ROOT / "book"
@@ -36,156 +33,6 @@ CHAPTER_ORDER = [
     "book/teaching",
     "book/bibliography",
 ]
-
-
-# ------------------------------------------------------------------------ the self-checks
-def _wrong(verdict: ex.Verdict, *words: str) -> None:
-    """A rejection that explains itself: falsy, and its message names the problem."""
-    assert not verdict
-    assert isinstance(verdict, ex.Verdict)
-    for w in words:
-        assert w.lower() in verdict.message.lower(), (w, verdict.message)
-
-
-def test_verdict_is_truthy_only_when_right_and_prints_a_sentence():
-    right = ex.check_shortest_path(20, (1, 1), (11, 11))
-    assert right and str(right).startswith("✔")
-    wrong = ex.check_shortest_path(19, (1, 1), (11, 11))
-    assert not wrong and str(wrong).startswith("✘")
-
-
-def test_unanswered_says_so_and_strict_mode_raises(monkeypatch):
-    _wrong(ex.check_shortest_path(..., (1, 1), (11, 11)), "not answered")
-    monkeypatch.setenv("BOOLRL_EXERCISES", "strict")
-    with pytest.raises(ex.ExerciseFailed, match="Not answered"):
-        ex.check_shortest_path(..., (1, 1), (11, 11))
-    with pytest.raises(AssertionError):
-        ex.check_shortest_path(3, (1, 1), (11, 11))
-    assert ex.check_shortest_path(20, (1, 1), (11, 11))  # right answers never raise
-
-
-def test_check_transition():
-    p = 0.2 / 3
-    # From (1, 1) RIGHT: (1, 2) as meant; slips UP and LEFT hit walls; DOWN reaches (2, 1).
-    assert ex.check_transition({(1, 2): 0.8, (1, 1): 2 * p, (2, 1): p}, (1, 1), RIGHT, 0.2)
-    _wrong(ex.check_transition({(1, 2): 0.8, (2, 1): 0.2}, (1, 1), RIGHT, 0.2), "(1, 1)", "wall")
-    _wrong(ex.check_transition({(1, 2): 0.8, (2, 1): p}, (1, 1), RIGHT, 0.2), "add up")
-    _wrong(ex.check_transition({(1, 2): 0.8, (0, 1): 2 * p, (2, 1): p}, (1, 1), RIGHT, 0.2), "not a free cell")
-    assert ex.check_transition({(5, 5): 1.0}, (5, 5), STAY, 0.3)
-    _wrong(ex.check_transition({(4, 5): 0.7, (5, 5): 0.3}, (5, 5), STAY, 0.3), "stay never slips")
-    _wrong(ex.check_transition([0.8, 0.2], (1, 1), RIGHT, 0.2), "dict")
-    with pytest.raises(ex.ExerciseSetupError, match="wall"):
-        ex.check_transition({}, (0, 0), UP, 0.0)
-
-
-def test_check_shortest_path_matches_the_planner_and_explains_off_by_one():
-    env = FourRooms()
-    # Ground truth from the planner: V* = γ^d for the task desiring only the goal.
-    v = solve_q(env, Task.from_goals(env.goals, [(9, 9)])).max(axis=1)[env.state_of((1, 1))]
-    d = round(np.log(v) / np.log(env.gamma))
-    assert ex.check_shortest_path(d, (1, 1), (9, 9))
-    _wrong(ex.check_shortest_path(d + 1, (1, 1), (9, 9)), "STAY")
-    _wrong(ex.check_shortest_path(d - 4, (1, 1), (9, 9)), "too few")
-    _wrong(ex.check_shortest_path(2.5, (1, 1), (9, 9)), "whole number")
-    with pytest.raises(ex.ExerciseSetupError, match="not one of the world's goals"):
-        ex.check_shortest_path(3, (1, 1), (4, 4))
-
-
-def test_check_q_star_reports_where_the_error_is():
-    env = FourRooms()
-    task = Task.from_goals(env.goals, [(3, 3)])
-    q = solve_q(env, task)
-    assert ex.check_q_star(q, task)
-    bad = q.copy()
-    bad[env.state_of((1, 1)), UP] += 0.1
-    _wrong(ex.check_q_star(bad, task), "(1, 1)", "UP", "1 of 520")
-    _wrong(ex.check_q_star(q[:, :4], task), "shape")
-    # Forgetting that STAY on a goal ends the episode: the goal's value keeps accruing.
-    no_end = q.copy()
-    s = env.state_of((3, 3))
-    no_end[s, STAY] = 1 / (1 - env.gamma)
-    _wrong(ex.check_q_star(no_end, task), "terminal")
-
-
-def test_check_table1():
-    columns = [Task([(i >> j) & 1 for j in range(4)]) for i in range(16)]
-    assert ex.check_table1(columns)
-    assert ex.check_table1(np.array([c.bits for c in columns]).T)
-    flipped = [Task(c.bits[::-1]) for c in columns]
-    _wrong(ex.check_table1(flipped), "upside down")
-    _wrong(ex.check_table1(columns[:15]), "16")
-    # The paper's bases are themselves columns of the table: M_a = 0011 = M_12, M_b = 0101 = M_10.
-    m_a, m_b = table1_base_tasks(4)
-    assert m_a == columns[12] and m_b == columns[10]
-
-
-@pytest.mark.parametrize("i, expr", [
-    (0, lambda a, b: a & ~a),
-    (1, lambda a, b: ~a & ~b),
-    (6, lambda a, b: (a & ~b) | (~a & b)),
-    (9, lambda a, b: (a & b) | (~a & ~b)),
-    (15, lambda a, b: a | ~a),
-])
-def test_check_table1_expression_accepts_expressions(i, expr):
-    assert ex.check_table1_expression(i, expr)
-
-
-def test_check_table1_expression_rejects_wrong_and_constant_answers():
-    _wrong(ex.check_table1_expression(6, lambda a, b: a & b), "g_1", "g_2")
-    constant = lambda a, b: Task([0, 1, 1, 0])  # noqa: E731 - right bits, but not an expression
-    _wrong(ex.check_table1_expression(6, constant), "~, & and |")
-    _wrong(ex.check_table1_expression(6, "a ^ b"), "function")
-    _wrong(ex.check_table1_expression(6, lambda a, b: a ^ b), "TypeError")
-    with pytest.raises(ex.ExerciseSetupError):
-        ex.check_table1_expression(16, lambda a, b: a)
-
-
-def test_check_base_tasks():
-    assert ex.check_base_tasks(base_tasks(40))
-    _wrong(ex.check_base_tasks(table1_base_tasks(40)), "labels 1")
-    _wrong(ex.check_base_tasks(base_tasks(40)[::-1]), "order")
-    _wrong(ex.check_base_tasks(base_tasks(40)[:5]), "6 base tasks")
-    wrong = base_tasks(40)
-    wrong[2] = ~wrong[2]
-    _wrong(ex.check_base_tasks(wrong), "base task 2")
-    assert ex.check_base_tasks(base_tasks(7), n_goals=7)
-
-
-def test_check_base_task_counts():
-    assert ex.check_base_task_counts([2, 4, 8, 16, 32, 64])
-    _wrong(ex.check_base_task_counts([2, 4, 8, 16, 32]), "missed", "64")
-    _wrong(ex.check_base_task_counts([2, 3, 4, 8, 16, 32, 64]), "|G| = 3", "both")
-
-
-def test_check_extended_reward():
-    env = FourRooms()
-    task = Task.from_goals(env.goals, [(1, 1), (11, 11)])
-    queries = [((1, 1), (11, 11), STAY), ((11, 11), (11, 11), STAY), ((1, 1), (1, 1), RIGHT), ((1, 1), (1, 1), STAY)]
-    assert ex.check_extended_reward([0, 1, 0, 1], task, queries)
-    _wrong(ex.check_extended_reward([1, 1, 0, 1], task, queries), "query 0", "other than")
-    _wrong(ex.check_extended_reward([0, 1, 1, 1], task, queries), "query 2", "only stay")
-    _wrong(ex.check_extended_reward([0, 1, 0], task, queries), "4 queries")
-
-
-def test_check_evf_from_max():
-    env = FourRooms()
-    task = Task.from_goals(env.goals, [(1, 1), (6, 2), (11, 11)])
-    evf = solve_evf(env, task)
-    right = task.bits[None, :, None] * evf.upper
-    assert ex.check_evf_from_max(right, task)
-    assert ex.check_evf_from_max(evf, task)
-    _wrong(ex.check_evf_from_max(evf.upper, task), "not desired", "0")
-    _wrong(ex.check_evf_from_max(right[:, :, 0], task), "shape")
-
-
-def test_check_greedy_optimal():
-    env = FourRooms(slip_prob=0.1)
-    task = Task.from_goals(env.goals, [(9, 9)])
-    assert ex.check_greedy_optimal(solve_evf(env, task), task, env=env)
-    assert ex.check_greedy_optimal(solve_q(env, task), task, env=env)
-    always_up = np.zeros(env.n_states, dtype=int)
-    _wrong(ex.check_greedy_optimal(always_up, task, env=env), "suboptimal", "optimal")
-    _wrong(ex.check_greedy_optimal(solve_evf(FourRooms(), task), task, env=env), "another world")
 
 
 # ------------------------------------------------------------------------ the book's structure
