@@ -1,0 +1,421 @@
+"""The book as a course: an nbgrader course directory, and clean workbooks for self-study.
+
+Both read the chapters' exercise cells by their notebook metadata
+``"boolrl": {"exercise": "N.k", "role": "answer" | "check" | "solution"}``: every exercise
+has exactly one cell of each role, in that order.
+
+- :func:`write_course` writes an nbgrader course: ``nbgrader_config.py`` and
+  ``source/<chapter>/<chapter>.ipynb`` per chapter. An exercise's answer cell becomes an
+  nbgrader solution cell whose ``### BEGIN SOLUTION`` region holds the book's own solution
+  (stripped from the student version, where the ``answer = ...`` line stays); its check
+  cell becomes an autograded test cell that calls :mod:`boolrl.exercises` and requires a
+  right verdict, followed by hidden tests (absent from the student version) that re-import
+  the checks and call them again, so redefining ``ex`` or the visible test changes nothing.
+  The book's solution cells are dropped.
+- :func:`write_workbook` copies the chapters for a reader to work in: solution cells
+  removed, answer and check cells without outputs, every other output (figures) kept.
+
+Notebooks are read and written as plain JSON (nbformat 4), so this module needs neither
+nbgrader nor nbformat; the course directory is used with the ``nbgrader`` command.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = ["CourseError", "Exercise", "ROLES", "find_exercises", "answer_names", "solution_code", "grading_code",
+           "course_notebook", "workbook_notebook", "write_course", "write_workbook", "default_book"]
+
+ROLES = ("answer", "check", "solution")
+_NUMBER = re.compile(r"\d+\.\d+")
+_STUB = "# YOUR CODE HERE: replace the `...` above with your answer."
+
+_CONFIG = '''"""nbgrader configuration of the boolrl course (written by `python -m boolrl course`).
+
+Run nbgrader from this folder, e.g. `nbgrader generate_assignment 01_four_rooms`.
+"""
+
+import os
+
+c = get_config()  # noqa: F821 - provided by nbgrader when it reads this file
+
+c.CourseDirectory.course_id = "boolrl"
+# The student keeps the `answer = ...` line above each solution region; no error stub needed.
+c.ClearSolutions.code_stub = {{"python": {stub!r}}}
+# Chapters run exact planners and learners: allow more than nbgrader's 30 s per cell.
+c.Execute.timeout = 600
+# A submission that deletes a test cell gets it back (and its hidden tests) when autograded.
+c.OverwriteCells.add_missing_cells = True
+# One BLAS thread: the chapters' small solves are slower with more (kernels inherit this).
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+'''
+
+_README = """Clean copies of the boolrl book's chapters, for working through the exercises.
+
+Open them with `jupyter lab` in this folder. Each exercise has a cell `answer_N_k = ...`:
+replace the `...` with your answer and run the check cell below it. The solutions are
+not in these copies; they are in the book itself.
+
+To start over (reset), make a new copy:
+
+    python -m boolrl workbook NEW_FOLDER          (or --force to overwrite this one)
+
+To check all your answers at once (a wrong or missing one fails, named "Exercise N.k"):
+
+    BOOLRL_EXERCISES=strict pytest --nbval-lax 01_four_rooms.ipynb
+"""
+
+
+class CourseError(ValueError):
+    """The book or the target folder cannot make a course or workbook (the message says why)."""
+
+
+@dataclass(frozen=True)
+class Exercise:
+    """The cells of one exercise in a chapter.
+
+    Attributes
+    ----------
+    number : str
+        "N.k".
+    answer, check, solution : int
+        Indices of the answer, check and solution cells in the notebook's cell list.
+    points : float
+        nbgrader points for the exercise (metadata ``"points"`` on the check cell, default 1).
+    """
+
+    number: str
+    answer: int
+    check: int
+    solution: int
+    points: float = 1.0
+
+
+def default_book() -> Path:
+    """The repository's ``book/`` folder (next to ``src/``), when boolrl runs from a checkout."""
+    return Path(__file__).resolve().parents[2] / "book"
+
+
+def _source(cell: dict) -> str:
+    src = cell.get("source", "")
+    return "".join(src) if isinstance(src, list) else src
+
+
+def _lines(text: str) -> list[str]:
+    """nbformat's list-of-lines form of a cell source."""
+    return text.splitlines(keepends=True)
+
+
+def find_exercises(nb: dict, chapter: str) -> list[Exercise]:
+    """The exercises of a notebook, from the cells' ``boolrl`` metadata, in order.
+
+    Raises
+    ------
+    CourseError
+        When an exercise lacks a role, has one twice, has its roles out of order, a role or
+        number is malformed, or the cell of a role is not a code cell.
+    """
+    roles: dict[str, dict[str, int]] = {}
+    points: dict[str, float] = {}
+    for index, cell in enumerate(nb.get("cells", [])):
+        meta = cell.get("metadata", {}).get("boolrl")
+        if meta is None:
+            continue
+        number, role = meta.get("exercise"), meta.get("role")
+        if not isinstance(number, str) or not _NUMBER.fullmatch(number) or role not in ROLES:
+            raise CourseError(f"{chapter}: cell {index} has malformed exercise metadata {meta!r} "
+                              f'(want {{"exercise": "N.k", "role": one of {", ".join(ROLES)}}})')
+        if cell.get("cell_type") != "code":
+            raise CourseError(f"{chapter}: Exercise {number}'s {role} cell (cell {index}) is not a code cell")
+        if role in roles.setdefault(number, {}):
+            raise CourseError(f"{chapter}: Exercise {number} has two {role} cells ({roles[number][role]} and {index})")
+        roles[number][role] = index
+        if role == "check" and "points" in meta:
+            points[number] = float(meta["points"])
+    out = []
+    for number, cells in roles.items():
+        missing = [r for r in ROLES if r not in cells]
+        if missing:
+            raise CourseError(f"{chapter}: Exercise {number} has no {' and no '.join(missing)} cell "
+                              f"(every exercise needs an answer, a check and a solution cell)")
+        if not cells["answer"] < cells["check"] < cells["solution"]:
+            raise CourseError(f"{chapter}: Exercise {number}'s cells are not in the order answer, check, solution")
+        out.append(Exercise(number, cells["answer"], cells["check"], cells["solution"], points.get(number, 1.0)))
+    return out
+
+
+# ----------------------------------------------------------------------------- reading code
+def _parse(text: str, where: str) -> ast.Module:
+    try:
+        return ast.parse(text)
+    except SyntaxError as err:
+        raise CourseError(f"{where} is not valid Python: {err.msg} (line {err.lineno})") from None
+
+
+def _offset(text: str, lineno: int, col: int) -> int:
+    """The character index of ast's (1-based line, UTF-8 byte column) position in ``text``."""
+    lines = text.splitlines(keepends=True)
+    return sum(len(line) for line in lines[:lineno - 1]) + len(lines[lineno - 1].encode()[:col].decode())
+
+
+def answer_names(answer_source: str, where: str) -> list[str]:
+    """The names an answer cell leaves for the reader: ``answer_… = ...`` assignments."""
+    names = []
+    for node in _parse(answer_source, where).body:
+        if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Constant)
+                and node.value.value is Ellipsis):
+            names += [t.id for t in node.targets if isinstance(t, ast.Name) and t.id.startswith("answer_")]
+    if not names:
+        raise CourseError(f"{where} assigns no `answer_… = ...` for the reader to fill in")
+    return names
+
+
+def _check_calls(tree: ast.AST) -> list[ast.Call]:
+    """The calls ``ex.check_*(…)`` in a piece of code, in source order."""
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)
+             and isinstance(n.func.value, ast.Name) and n.func.value.id == "ex"
+             and n.func.attr.startswith("check_")]
+    return sorted(calls, key=lambda n: (n.lineno, n.col_offset))
+
+
+def _argument_of(name: str, check_source: str, solution: ast.Module, solution_source: str) -> str | None:
+    """The source of the value the solution hands its own check where the check cell hands ``name``.
+
+    The check cell's calls and the solution's calls of the same check are matched in order
+    (the k-th call of ``check_f`` with the k-th), and the argument at the same position (or
+    keyword) is taken.
+    """
+    check_calls = _check_calls(ast.parse(check_source))
+    for call in check_calls:
+        slots = [(i, a) for i, a in enumerate(call.args)] + [(k.arg, k.value) for k in call.keywords]
+        slot = next((s for s, a in slots if isinstance(a, ast.Name) and a.id == name), None)
+        if slot is None:
+            continue
+        rank = [c.func.attr for c in check_calls[:check_calls.index(call)]].count(call.func.attr)
+        twins = [c for c in _check_calls(solution) if c.func.attr == call.func.attr]
+        if rank >= len(twins):
+            return None
+        twin = twins[rank]
+        value = (twin.args[slot] if isinstance(slot, int) and slot < len(twin.args)
+                 else next((k.value for k in twin.keywords if k.arg == slot), None))
+        return None if value is None else ast.get_source_segment(solution_source, value)
+    return None
+
+
+def solution_code(answer_source: str, solution_source: str, where: str, check_source: str = "") -> str:
+    """The book's solution as code that sets the answer cell's names.
+
+    Top-level statements that call a check (the solution's own "✔" line) and
+    ``# NBVAL_CHECK_OUTPUT`` markers are left out. A solution that assigns ``answer_X``
+    needs nothing more; one that names its result ``solution_X`` gets ``answer_X =
+    solution_X`` appended; otherwise ``answer_X`` is set to what the solution passes to its
+    own check where the check cell (``check_source``) passes ``answer_X``.
+    """
+    tree = _parse(solution_source, where)
+    lines = solution_source.splitlines()
+    drop = set()
+    for node in tree.body:
+        if _check_calls(node):
+            drop.update(range(node.lineno - 1, node.end_lineno))
+    kept = [line for i, line in enumerate(lines) if i not in drop and line.strip() != "# NBVAL_CHECK_OUTPUT"]
+    defined = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)}
+    defined |= {n.name for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
+    for name in answer_names(answer_source, where):
+        if name in defined:
+            continue
+        twin = "solution_" + name.removeprefix("answer_")
+        value = twin if twin in defined else _argument_of(name, check_source, tree, solution_source)
+        if value is None:
+            raise CourseError(f"{where} defines neither {name} nor {twin}, and does not pass its answer "
+                              f"to the check the way the check cell passes {name}")
+        kept.append(f"{name} = {value}")
+    return "\n".join(kept).strip("\n")
+
+
+def grading_code(check_source: str, where: str) -> tuple[str, str]:
+    """The visible test (the book's check, each verdict required right) and the hidden tests' body."""
+    tree = _parse(check_source, where)
+    calls = _check_calls(tree)
+    if not calls:
+        raise CourseError(f"{where} calls no `ex.check_…` function")
+    visible = check_source
+    for call in reversed(calls):  # from the end, so earlier offsets stay valid
+        end = _offset(check_source, call.end_lineno, call.end_col_offset)
+        visible = visible[:end] + ".require()" + visible[end:]
+    hidden = ["# The same checks, imported afresh: redefining `ex` or the cell above changes nothing.",
+              "from boolrl import exercises as _ex"]
+    hidden += ["_" + ast.get_source_segment(check_source, call) + ".require()" for call in calls]
+    return visible.rstrip("\n"), "\n".join(hidden)
+
+
+def _solution_only_names(nb: dict, exercises: list[Exercise], chapter: str) -> None:
+    """Fail when a cell after a solution reads a name that the solution (re)defined last.
+
+    Without the solution cells (student version, workbook) such a cell would fail, or see
+    another value than in the book.
+    """
+    solutions = {e.solution: e.number for e in exercises}
+    only: dict[str, str] = {}
+    for index, cell in enumerate(nb["cells"]):
+        if cell.get("cell_type") != "code":
+            continue
+        # Line magics are not Python; they define nothing.
+        code = "\n".join(line for line in _source(cell).splitlines() if not line.lstrip().startswith(("%", "!")))
+        try:
+            tree = ast.parse(code)
+        except SyntaxError:
+            continue
+        stored = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)}
+        stored |= {n.name for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
+        if index in solutions:
+            only.update({name: solutions[index] for name in stored})
+            continue
+        loaded = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load)}
+        for name in sorted(loaded & set(only)):
+            raise CourseError(f"{chapter}: cell {index} uses {name}, which the solution of Exercise "
+                              f"{only[name]} defines; without the solutions that cell would fail or differ")
+        for name in stored:
+            only.pop(name, None)
+
+
+def _nbgrader(cell: dict, grade_id: str, *, solution: bool, grade: bool, points: float = 0.0) -> None:
+    meta: dict[str, Any] = {"grade": grade, "grade_id": grade_id, "locked": not solution,
+                            "schema_version": 3, "solution": solution, "task": False}
+    if grade:
+        meta["points"] = points
+    cell["metadata"]["nbgrader"] = meta
+
+
+def _code_cell(cell: dict, source: str) -> dict:
+    """A copy of a code cell with a new source, no outputs, and no hiding metadata."""
+    metadata = {k: v for k, v in cell.get("metadata", {}).items() if k not in ("jupyter", "execution", "boolrl")}
+    out = {"cell_type": "code", "execution_count": None, "metadata": metadata, "outputs": [],
+           "source": _lines(source)}
+    if "id" in cell:
+        out["id"] = cell["id"]
+    return out
+
+
+def course_notebook(nb: dict, chapter: str) -> dict:
+    """A chapter as an nbgrader source notebook (see the module docstring)."""
+    exercises = find_exercises(nb, chapter)
+    if not exercises:
+        raise CourseError(f"{chapter} has no exercises (no cells with boolrl exercise metadata)")
+    _solution_only_names(nb, exercises, chapter)
+    cells = [dict(c) for c in nb["cells"]]
+    for e in exercises:
+        where = f"{chapter}, Exercise {e.number}"
+        answer, check = _source(cells[e.answer]), _source(cells[e.check])
+        solution = solution_code(answer, _source(cells[e.solution]), f"{where}'s solution cell", check)
+        region = f"{answer.rstrip()}\n### BEGIN SOLUTION\n{solution}\n### END SOLUTION"
+        visible, hidden = grading_code(check, f"{where}'s check cell")
+        tests = f"{visible}\n### BEGIN HIDDEN TESTS\n{hidden}\n### END HIDDEN TESTS"
+        tag = e.number.replace(".", "_")
+        cells[e.answer] = _code_cell(cells[e.answer], region)
+        _nbgrader(cells[e.answer], f"answer_{tag}", solution=True, grade=False)
+        cells[e.check] = _code_cell(cells[e.check], tests)
+        _nbgrader(cells[e.check], f"check_{tag}", solution=False, grade=True, points=e.points)
+    dropped = {e.solution for e in exercises}
+    return {**nb, "cells": [c for i, c in enumerate(cells) if i not in dropped]}
+
+
+def workbook_notebook(nb: dict, chapter: str) -> dict:
+    """A chapter to work in: no solution cells, no outputs on answer and check cells."""
+    exercises = find_exercises(nb, chapter)
+    _solution_only_names(nb, exercises, chapter)
+    for e in exercises:
+        answer_names(_source(nb["cells"][e.answer]), f"{chapter}, Exercise {e.number}'s answer cell")
+    cleared = {i for e in exercises for i in (e.answer, e.check)}
+    dropped = {e.solution for e in exercises}
+    cells = []
+    for index, cell in enumerate(nb["cells"]):
+        if index in dropped:
+            continue
+        if index in cleared:
+            cell = {**cell, "outputs": [], "execution_count": None}
+        cells.append(cell)
+    return {**nb, "cells": cells}
+
+
+# ----------------------------------------------------------------------------- writing folders
+def _target(directory: str | Path, force: bool) -> Path:
+    """Validate the output folder before any work: absent, empty, or ``force``."""
+    path = Path(directory)
+    if path.exists() and not path.is_dir():
+        raise CourseError(f"{path} exists and is not a folder")
+    if path.is_dir() and any(path.iterdir()) and not force:
+        raise CourseError(f"{path} is not empty; choose a new folder or pass --force to overwrite it")
+    return path
+
+
+def _chapters(book: str | Path | None) -> list[Path]:
+    folder = Path(book) if book is not None else default_book()
+    chapters = sorted(folder.glob("[0-9][0-9]_*.ipynb")) if folder.is_dir() else []
+    if not chapters:
+        raise CourseError(f"no chapters (NN_name.ipynb) in {folder}; pass the book's folder with --book")
+    return chapters
+
+
+def _read(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as err:
+        raise CourseError(f"cannot read {path}: {err}") from None
+
+
+def _write(path: Path, nb: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(nb, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+
+
+def write_course(directory: str | Path, book: str | Path | None = None, *, force: bool = False) -> list[Path]:
+    """Write an nbgrader course directory: ``nbgrader_config.py`` and ``source/<chapter>/<chapter>.ipynb``.
+
+    Every chapter is converted before anything is written, so a chapter that fails (an
+    exercise without all three roles, say) leaves no half-written course.
+
+    Parameters
+    ----------
+    directory : path
+        The course folder; it must be absent or empty unless ``force``.
+    book : path, optional
+        The folder of the chapters (default: the repository's ``book/``).
+    force : bool
+        Write into a non-empty folder, overwriting files of the same names.
+
+    Returns
+    -------
+    list of Path
+        The source notebooks written, in chapter order.
+    """
+    root = _target(directory, force)
+    converted = [(path.stem, course_notebook(_read(path), path.name)) for path in _chapters(book)]
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "nbgrader_config.py").write_text(_CONFIG.format(stub=_STUB), encoding="utf-8")
+    written = []
+    for name, nb in converted:
+        _write(root / "source" / name / f"{name}.ipynb", nb)
+        written.append(root / "source" / name / f"{name}.ipynb")
+    return written
+
+
+def write_workbook(directory: str | Path, book: str | Path | None = None, *, force: bool = False) -> list[Path]:
+    """Copy clean, unanswered chapters and a README.txt into ``directory``; return the notebooks written.
+
+    Parameters are those of :func:`write_course`. The committed book is only read.
+    """
+    root = _target(directory, force)
+    converted = [(path.name, workbook_notebook(_read(path), path.name)) for path in _chapters(book)]
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "README.txt").write_text(_README, encoding="utf-8")
+    written = []
+    for name, nb in converted:
+        _write(root / name, nb)
+        written.append(root / name)
+    return written
