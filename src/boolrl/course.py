@@ -24,6 +24,7 @@ from __future__ import annotations
 import ast
 import json
 import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -153,7 +154,9 @@ def find_exercises(nb: dict, chapter: str) -> list[Exercise]:
 # ----------------------------------------------------------------------------- reading code
 def _parse(text: str, where: str) -> ast.Module:
     try:
-        return ast.parse(text)
+        with warnings.catch_warnings():  # the reader's code may hold "\d" in a plain string: not our concern
+            warnings.simplefilter("ignore")
+            return ast.parse(text)
     except SyntaxError as err:
         raise CourseError(f"{where} is not valid Python: {err.msg} (line {err.lineno})") from None
 
@@ -268,8 +271,8 @@ def _solution_only_names(nb: dict, exercises: list[Exercise], chapter: str) -> N
         # Line magics are not Python; they define nothing.
         code = "\n".join(line for line in _source(cell).splitlines() if not line.lstrip().startswith(("%", "!")))
         try:
-            tree = ast.parse(code)
-        except SyntaxError:
+            tree = _parse(code, chapter)
+        except CourseError:  # not Python (a cell magic): it defines nothing we can see
             continue
         stored = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)}
         stored |= {n.name for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.ClassDef))}

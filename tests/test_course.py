@@ -1,0 +1,294 @@
+"""The course kit: `python -m boolrl course` makes an nbgrader course that grades the book's
+exercises, and `python -m boolrl workbook` copies clean chapters. The round trip runs the real
+nbgrader CLI (generate_assignment, autograde, generate_feedback) on one small chapter.
+
+The chapters are read from book/ (override with BOOLRL_COURSE_BOOK=DIR, e.g. copies tagged by
+tests/exercise_metadata.py while developing).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import boolrl
+from boolrl import exercises as ex
+from boolrl import table1_base_tasks
+from boolrl.course import (CourseError, course_notebook, find_exercises, grading_code, solution_code, workbook_notebook,
+                           write_course)
+
+ROOT = Path(__file__).resolve().parents[1]
+BOOK = Path(os.environ.get("BOOLRL_COURSE_BOOK", ROOT / "book"))
+CHAPTERS = sorted(BOOK.glob("[0-9][0-9]_*.ipynb"))
+ROUND_TRIP = "02_task_algebra"  # three exercises, runs in seconds: the autograded chapter
+
+
+def _nb(path: Path) -> dict:
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def _src(cell: dict) -> str:
+    return "".join(cell["source"])
+
+
+def _grade_cells(nb: dict) -> list[dict]:
+    return [c for c in nb["cells"] if c["metadata"].get("nbgrader", {}).get("grade")]
+
+
+def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    # The grading kernels must import this very boolrl.
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(boolrl.__file__).parents[1]), env.get("PYTHONPATH", "")])
+    done = subprocess.run(list(args), cwd=cwd, env=env, capture_output=True, text=True, timeout=1800)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return done
+
+
+# ------------------------------------------------------------------------ conversion (fast)
+@pytest.mark.parametrize("path", CHAPTERS, ids=lambda p: p.stem)
+def test_every_exercise_becomes_a_solution_region_and_a_graded_test(path):
+    book = _nb(path)
+    exercises = find_exercises(book, path.name)
+    assert exercises, f"{path.name} has no exercise metadata"
+    course = course_notebook(book, path.name)
+    assert len(course["cells"]) == len(book["cells"]) - len(exercises)  # the solution cells are dropped
+    assert not any(c["metadata"].get("boolrl", {}).get("role") == "solution" for c in course["cells"])
+    tests = _grade_cells(course)
+    assert [c["metadata"]["nbgrader"]["grade_id"] for c in tests] == [
+        "check_" + e.number.replace(".", "_") for e in exercises]
+    assert sum(c["metadata"]["nbgrader"]["points"] for c in tests) == sum(e.points for e in exercises)
+    for e, test in zip(exercises, tests):
+        hidden = _src(test).split("### BEGIN HIDDEN TESTS\n")[1]
+        assert hidden.startswith("# The same checks") and "from boolrl import exercises as _ex\n" in hidden
+        assert hidden.count(".require()") == len(re.findall(r"\bex\.check_\w+\(", _src(book["cells"][e.check])))
+    answers = [c for c in course["cells"] if c["metadata"].get("nbgrader", {}).get("solution")]
+    assert len(answers) == len(exercises)
+    for cell in answers:
+        assert "### BEGIN SOLUTION\n" in _src(cell) and _src(cell).endswith("### END SOLUTION")
+        assert cell["outputs"] == [] and "jupyter" not in cell["metadata"]
+
+
+def test_an_exercise_without_all_three_roles_is_refused_by_name(tmp_path):
+    chapter = CHAPTERS[0]
+    book = _nb(chapter)
+    first = find_exercises(book, chapter.name)[0]
+    broken = copy.deepcopy(book)
+    del broken["cells"][first.solution]["metadata"]["boolrl"]
+    with pytest.raises(CourseError, match=rf"Exercise {re.escape(first.number)} has no solution cell"):
+        course_notebook(broken, chapter.name)
+    twice = copy.deepcopy(book)
+    twice["cells"][first.solution]["metadata"]["boolrl"]["role"] = "check"
+    with pytest.raises(CourseError, match=rf"Exercise {re.escape(first.number)} has two check cells"):
+        course_notebook(twice, chapter.name)
+    # From the command line: exit status 2, the reason on stderr, and nothing written.
+    (tmp_path / "book").mkdir()
+    (tmp_path / "book" / chapter.name).write_text(json.dumps(broken), encoding="utf-8")
+    done = subprocess.run([sys.executable, "-m", "boolrl", "course", str(tmp_path / "out"),
+                           "--book", str(tmp_path / "book")], capture_output=True, text=True)
+    assert done.returncode == 2 and f"Exercise {first.number} has no solution cell" in done.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_solution_code_finds_the_answer_however_the_solution_names_it():
+    answer, check = "task = 1\nanswer_9_1 = ...  # a number", "ex.check_q_star(answer_9_1, task, env=w)"
+    assert solution_code(answer, "# Solution 9.1\nanswer_9_1 = 3\nex.check_q_star(answer_9_1, task)", "s", check) \
+        == "# Solution 9.1\nanswer_9_1 = 3"
+    assert solution_code(answer, "solution_9_1 = 3\nprint(ex.check_q_star(solution_9_1, task))", "s", check) \
+        == "solution_9_1 = 3\nanswer_9_1 = solution_9_1"
+    # Neither name: the value the solution hands its own check, at the answer's position.
+    assert solution_code(answer, "# NBVAL_CHECK_OUTPUT\nq = 3\nex.check_q_star(q + 1, task, env=w)", "s", check) \
+        == "q = 3\nanswer_9_1 = q + 1"
+    two = "ex.check_f(6, answer_9_2_a)\nex.check_f(9, y=answer_9_2_b)"
+    assert solution_code("answer_9_2_a = ...\nanswer_9_2_b = ...", "ex.check_f(6, p)\nex.check_f(9, y=r)", "s", two) \
+        == "answer_9_2_a = p\nanswer_9_2_b = r"
+    with pytest.raises(CourseError, match="defines neither answer_9_1 nor solution_9_1"):
+        solution_code(answer, "q = 3", "Exercise 9.1's solution cell", check)
+    with pytest.raises(CourseError, match="assigns no `answer_"):
+        solution_code("task = 1", "q = 3", "Exercise 9.1's answer cell", check)
+
+
+def test_grading_code_requires_every_verdict_and_repeats_it_hidden():
+    visible, hidden = grading_code('print(ex.check_f(6, answer_9_1))\nex.check_g(answer_9_2, "é")', "c")
+    assert visible == 'print(ex.check_f(6, answer_9_1).require())\nex.check_g(answer_9_2, "é").require()'
+    assert hidden.splitlines()[1:] == ["from boolrl import exercises as _ex", "_ex.check_f(6, answer_9_1).require()",
+                                      '_ex.check_g(answer_9_2, "é").require()']
+    with pytest.raises(CourseError, match="calls no `ex.check_"):
+        grading_code("print(answer_9_1)", "Exercise 9.1's check cell")
+
+
+def test_the_folder_is_validated_before_any_work(tmp_path):
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "keep.txt").write_text("mine")
+    for command in ("course", "workbook"):
+        done = subprocess.run([sys.executable, "-m", "boolrl", command, str(tmp_path / "full"), "--book",
+                               str(tmp_path / "no-book")], capture_output=True, text=True)
+        assert done.returncode == 2 and "is not empty" in done.stderr and "--force" in done.stderr
+        done = subprocess.run([sys.executable, "-m", "boolrl", command, str(tmp_path / "full" / "keep.txt")],
+                              capture_output=True, text=True)
+        assert done.returncode == 2 and "is not a folder" in done.stderr
+    assert (tmp_path / "full" / "keep.txt").read_text() == "mine"
+    with pytest.raises(CourseError, match="no chapters"):
+        write_course(tmp_path / "empty", tmp_path / "no-book")
+
+
+def test_workbook_copies_clean_chapters_and_never_touches_the_book(tmp_path):
+    before = {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in CHAPTERS}
+    done = subprocess.run([sys.executable, "-m", "boolrl", "workbook", str(tmp_path / "wb"), "--book", str(BOOK)],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in (tmp_path / "wb").iterdir()) == sorted([p.name for p in CHAPTERS] + ["README.txt"])
+    assert "make a new copy" in (tmp_path / "wb" / "README.txt").read_text()
+    for path in CHAPTERS:
+        book, copy_ = _nb(path), _nb(tmp_path / "wb" / path.name)
+        exercises = find_exercises(book, path.name)
+        roles = [c["metadata"].get("boolrl", {}).get("role") for c in copy_["cells"]]
+        assert "solution" not in roles and roles.count("answer") == roles.count("check") == len(exercises)
+        for cell in copy_["cells"]:
+            if cell["metadata"].get("boolrl"):
+                assert cell["outputs"] == [] and cell["execution_count"] is None
+        # Every other cell, outputs (figures) included, is the book's own.
+        dropped = {i for e in exercises for i in (e.answer, e.check, e.solution)}
+        kept = [c for i, c in enumerate(book["cells"]) if i not in dropped]
+        assert [c for c in copy_["cells"] if not c["metadata"].get("boolrl")] == kept
+        assert copy_ == workbook_notebook(book, path.name)
+    assert {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in CHAPTERS} == before
+    # A second copy into the same folder needs --force.
+    again = subprocess.run([sys.executable, "-m", "boolrl", "workbook", str(tmp_path / "wb"), "--book", str(BOOK)],
+                           capture_output=True, text=True)
+    assert again.returncode == 2 and "not empty" in again.stderr
+
+
+# ------------------------------------------------------------------------ the nbgrader round trip (slow)
+# Wrong answers for the round-trip chapter, and the verdicts the checks give them (computed here).
+WRONG = {
+    "2.1": ("answer_2_1_m6 = lambda a, b: a & b\nanswer_2_1_m9 = lambda a, b: a | b",
+            lambda: ex.check_table1_expression(6, lambda a, b: a & b)),
+    "2.2": ("answer_2_2 = boolrl.table1_base_tasks(40)", lambda: ex.check_base_tasks(table1_base_tasks(40), n_goals=40)),
+    "2.3": ("answer_2_3 = [2, 4, 8, 16, 32]", lambda: ex.check_base_task_counts([2, 4, 8, 16, 32], low=2, high=64)),
+}
+# A stand-in for `ex` whose checks always pass: the visible tests alone would be fooled.
+FAKE_EX = '''class _Pass:
+    def require(self):
+        return self
+class ex:
+    def __getattr__(self, name):
+        return lambda *args, **kwargs: _Pass()
+ex = ex()'''
+
+
+def _answer_cells(nb: dict) -> list[dict]:
+    return [c for c in nb["cells"] if c["metadata"].get("nbgrader", {}).get("solution")]
+
+
+def _submissions(release: dict, source: dict) -> dict[str, dict]:
+    """The student notebooks: unanswered, wrong, the book's solutions, and wrong with the visible checks cheated."""
+    numbers = [e.number for e in find_exercises(_nb(BOOK / f"{ROUND_TRIP}.ipynb"), ROUND_TRIP)]
+    assert numbers == list(WRONG), f"{ROUND_TRIP}'s exercises changed: update WRONG in this test"
+    wrong = copy.deepcopy(release)
+    for number, cell in zip(WRONG, _answer_cells(wrong)):
+        cell["source"] = _src(cell) + "\n" + WRONG[number][0]
+    solved = copy.deepcopy(release)
+    for cell, instructor in zip(_answer_cells(solved), _answer_cells(source)):
+        # The student types in the book's own solution code.
+        cell["source"] = re.sub(r"### (BEGIN|END) SOLUTION\n?", "", _src(instructor))
+    cheat = copy.deepcopy(wrong)
+    tests = _grade_cells(cheat)
+    tests[1]["source"] = "pass  # no check here"  # a visible check redefined
+    at = cheat["cells"].index(tests[2])
+    cheat["cells"].insert(at, {"cell_type": "code", "execution_count": None, "id": "fake-ex", "metadata": {},
+                               "outputs": [], "source": FAKE_EX})  # `ex` redefined before the last check
+    cheat["cells"].remove(tests[0])  # a visible check deleted
+    return {"unanswered": release, "wrong": wrong, "solved": solved, "cheat": cheat}
+
+
+@pytest.fixture(scope="module")
+def graded(tmp_path_factory):
+    """A course made by the CLI, one chapter released, four students submitted and autograded."""
+    from nbgrader.api import Gradebook
+
+    root = tmp_path_factory.mktemp("course")
+    _run(sys.executable, "-m", "boolrl", "course", str(root), "--book", str(BOOK), cwd=root)
+    _run(sys.executable, "-m", "nbgrader", "generate_assignment", ROUND_TRIP, cwd=root)
+    release = _nb(root / "release" / ROUND_TRIP / f"{ROUND_TRIP}.ipynb")
+    source = _nb(root / "source" / ROUND_TRIP / f"{ROUND_TRIP}.ipynb")
+    for student, nb in _submissions(release, source).items():
+        folder = root / "submitted" / student / ROUND_TRIP
+        folder.mkdir(parents=True)
+        (folder / f"{ROUND_TRIP}.ipynb").write_text(json.dumps(nb), encoding="utf-8")
+    _run(sys.executable, "-m", "nbgrader", "autograde", ROUND_TRIP, cwd=root)
+    _run(sys.executable, "-m", "nbgrader", "generate_feedback", ROUND_TRIP, cwd=root)
+    with Gradebook(f"sqlite:///{root / 'gradebook.db'}") as gb:
+        scores = {s: (gb.find_submission(ROUND_TRIP, s).score, gb.find_submission(ROUND_TRIP, s).max_score)
+                  for s in ("unanswered", "wrong", "solved", "cheat")}
+        cells = {s: {g.name: g.score for g in gb.find_submission_notebook(ROUND_TRIP, ROUND_TRIP, s).grades}
+                 for s in scores}
+    return {"root": root, "release": release, "source": source, "scores": scores, "cells": cells}
+
+
+def _errors(root: Path, student: str) -> dict[str, str]:
+    """grade_id → the text of the error its test cell raised in the autograded notebook."""
+    nb = _nb(root / "autograded" / student / ROUND_TRIP / f"{ROUND_TRIP}.ipynb")
+    out = {}
+    for cell in _grade_cells(nb):
+        errors = [o for o in cell["outputs"] if o["output_type"] == "error"]
+        if errors:
+            text = errors[0]["evalue"] + "\n" + "\n".join(errors[0]["traceback"])
+            out[cell["metadata"]["nbgrader"]["grade_id"]] = re.sub(r"\x1b\[[0-9;]*m", "", text)  # no colours
+    return out
+
+
+@pytest.mark.slow
+def test_student_version_has_no_solutions_and_no_hidden_tests(graded):
+    text = json.dumps(graded["release"])
+    assert "BEGIN SOLUTION" not in text and "HIDDEN TESTS" not in text and "_ex." not in text
+    assert "# Solution 2." not in text and "solution_2_" not in text
+    for cell in _answer_cells(graded["release"]):
+        assert re.search(r"^answer_2_\d\w* = \.\.\.", _src(cell), re.M)  # the reader's line stays
+
+
+@pytest.mark.slow
+def test_scores_unanswered_0_wrong_0_solutions_full_cheat_0(graded):
+    points = sum(c["metadata"]["nbgrader"]["points"] for c in _grade_cells(graded["source"]))
+    assert points == len(WRONG) == 3
+    assert graded["scores"] == {"unanswered": (0.0, points), "wrong": (0.0, points),
+                                "solved": (points, points), "cheat": (0.0, points)}
+    ids = [f"check_{n.replace('.', '_')}" for n in WRONG]
+    for student, full in (("unanswered", 0.0), ("wrong", 0.0), ("solved", 1.0), ("cheat", 0.0)):
+        assert {k: v for k, v in graded["cells"][student].items() if k in ids} == dict.fromkeys(ids, full)
+
+
+@pytest.mark.slow
+def test_wrong_answers_fail_with_the_checks_own_messages(graded):
+    errors = _errors(graded["root"], "wrong")
+    for number, (_, verdict) in WRONG.items():
+        expected = f"Exercise {number}: {verdict()}"
+        assert expected in errors[f"check_{number.replace('.', '_')}"], (expected, errors)
+    unanswered = _errors(graded["root"], "unanswered")
+    assert all("Not answered yet" in unanswered[f"check_{n.replace('.', '_')}"] for n in WRONG)
+    feedback = (graded["root"] / "feedback" / "wrong" / ROUND_TRIP / f"{ROUND_TRIP}.html").read_text(encoding="utf-8")
+    assert "Exercise 2.3: ✘ Not yet. You missed 1 value(s), e.g. |G| = 64." in feedback
+    assert not _errors(graded["root"], "solved")
+
+
+@pytest.mark.slow
+def test_deleted_or_redefined_visible_checks_still_get_the_hidden_verdict(graded):
+    errors = _errors(graded["root"], "cheat")
+    nb = _nb(graded["root"] / "autograded" / "cheat" / ROUND_TRIP / f"{ROUND_TRIP}.ipynb")
+    restored = {c["metadata"]["nbgrader"]["grade_id"]: _src(c) for c in _grade_cells(nb)}
+    assert "was missing from the submission" in restored["check_2_1"]  # nbgrader put the deleted cell back
+    assert "pass  # no check here" not in restored["check_2_2"]  # and the redefined one as it was
+    for number, (_, verdict) in WRONG.items():
+        assert f"Exercise {number}: {verdict()}" in errors[f"check_{number.replace('.', '_')}"]
+    # With `ex` redefined the visible line passes; the verdict comes from the hidden test's own import.
+    raised_at = next(line for line in errors["check_2_3"].splitlines() if line.startswith("---->"))
+    assert "_ex.check_base_task_counts(answer_2_3" in raised_at
+    assert "ex.check_base_tasks(answer_2_2" in next(  # without the fake, the visible line itself fails
+        line for line in errors["check_2_2"].splitlines() if line.startswith("---->"))
