@@ -222,54 +222,42 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 # course, workbook ---------------------------------------------------------------------
-def _add_folder_args(p: argparse.ArgumentParser) -> None:
+def _add_folder_command(sub: Any, name: str, help_text: str, description: str) -> None:
+    """A command that writes a folder from the book's chapters (``boolrl.course.write_<name>``)."""
+    p = sub.add_parser(name, help=help_text, description=description)
     p.add_argument("dir", metavar="DIR", help="the folder to write (absent or empty unless --force)")
     p.add_argument("--book", metavar="PATH", help="the book's folder of chapters (default: the repository's book/)")
     p.add_argument("--force", action="store_true", help="write into a non-empty DIR, overwriting files")
+    p.set_defaults(func=_cmd_folder)
+
+
+def _cmd_folder(args: argparse.Namespace) -> int:
+    from . import course
+
+    write = {"course": course.write_course, "workbook": course.write_workbook}[args.command]
+    for path in write(args.dir, args.book, force=args.force):
+        print(path)
+    return 0
 
 
 def _add_course(sub: Any) -> None:
-    p = sub.add_parser(
-        "course",
-        help="write an nbgrader course directory: one assignment per chapter, autograded exercises",
-        description=(
-            "Writes DIR/nbgrader_config.py and DIR/source/<chapter>/<chapter>.ipynb for every chapter. Each "
-            "exercise's answer cell holds the book's solution as an nbgrader solution region; its check is an "
-            "autograded test cell calling boolrl.exercises, with hidden tests the student version lacks. "
-            "Then, in DIR: nbgrader generate_assignment <chapter>."
-        ),
+    _add_folder_command(
+        sub, "course",
+        "write an nbgrader course directory: one assignment per chapter, autograded exercises",
+        "Writes DIR/nbgrader_config.py and DIR/source/<chapter>/<chapter>.ipynb for every chapter. Each "
+        "exercise's answer cell holds the book's solution as an nbgrader solution region; its check is an "
+        "autograded test cell calling boolrl.exercises, with hidden tests the student version lacks. "
+        "Then, in DIR: nbgrader generate_assignment <chapter>.",
     )
-    _add_folder_args(p)
-    p.set_defaults(func=_cmd_course)
-
-
-def _cmd_course(args: argparse.Namespace) -> int:
-    from .course import write_course
-
-    for path in write_course(args.dir, args.book, force=args.force):
-        print(path)
-    return 0
 
 
 def _add_workbook(sub: Any) -> None:
-    p = sub.add_parser(
-        "workbook",
-        help="copy clean, unanswered chapters to work in (reset = a new copy)",
-        description=(
-            "Copies every chapter into DIR without the solutions and without the outputs of the exercise cells "
-            "(figures stay), plus a README.txt; the committed book is never edited."
-        ),
+    _add_folder_command(
+        sub, "workbook",
+        "copy clean, unanswered chapters to work in (reset = a new copy)",
+        "Copies every chapter into DIR without the solutions and without the outputs of the exercise cells "
+        "(figures stay), plus a README.txt; the committed book is never edited.",
     )
-    _add_folder_args(p)
-    p.set_defaults(func=_cmd_workbook)
-
-
-def _cmd_workbook(args: argparse.Namespace) -> int:
-    from .course import write_workbook
-
-    for path in write_workbook(args.dir, args.book, force=args.force):
-        print(path)
-    return 0
 
 
 #: Each entry adds one subcommand to the parser.

@@ -15,7 +15,7 @@ from .common import (ExerciseSetupError, Verdict, fmt, is_int, self_check, sente
 __all__ = ["check_transition", "check_shortest_path", "check_q_star"]
 
 
-@self_check('1.1')
+@self_check("1.1")
 def check_transition(answer: Any, cell: tuple[int, int], action: int, slip_prob: float,
                      env: FourRooms | None = None) -> Verdict:
     """Check a hand-written row of the transition kernel, ``ρ_(s,a)`` = ``P[s, a, :]``.
@@ -83,7 +83,7 @@ def check_transition(answer: Any, cell: tuple[int, int], action: int, slip_prob:
     return verdict(False, sentence(problems) + hint, name)
 
 
-@self_check('1.2')
+@self_check("1.2")
 def check_shortest_path(answer: Any, start: tuple[int, int], goal: tuple[int, int],
                         env: FourRooms | None = None) -> Verdict:
     """Check the number of moves an optimal agent needs from ``start`` to ``goal``.
@@ -121,7 +121,7 @@ def check_shortest_path(answer: Any, start: tuple[int, int], goal: tuple[int, in
     return verdict(False, msg, name)
 
 
-@self_check('1.3')
+@self_check("1.3")
 def check_q_star(answer: Any, task: Task, env: FourRooms | None = None, atol: float = 1e-6) -> Verdict:
     """Check a reader's ``Q*(s, a)`` (e.g. from their own value iteration) against the planner.
 

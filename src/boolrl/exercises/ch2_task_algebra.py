@@ -48,7 +48,7 @@ def check_table1(answer: Any) -> Verdict:
     return verdict(False, f"Columns {', '.join(f'M_{i}' for i in wrong)} differ from the paper's.{hint}", name)
 
 
-@self_check('2.1')
+@self_check("2.1")
 def check_table1_expression(i: int, answer: Any) -> Verdict:
     """Check a Boolean expression for Table 1's task ``M_i`` in terms of ``M_a`` and ``M_b``.
 
@@ -100,7 +100,7 @@ def check_table1_expression(i: int, answer: Any) -> Verdict:
     return verdict(True, f"Your expression builds M_{i} = {exact!r} from M_a and M_b.", name)
 
 
-@self_check('2.2')
+@self_check("2.2")
 def check_base_tasks(answer: Any, n_goals: int = 40) -> Verdict:
     """Check base tasks built from the Boolean table with labels ``1 … n_goals``.
 
@@ -142,7 +142,7 @@ def check_base_tasks(answer: Any, n_goals: int = 40) -> Verdict:
                            f"{' …' if len(goals) > 5 else ''} (goal i has label i + 1).", name)
 
 
-@self_check('2.3')
+@self_check("2.3")
 def check_base_task_counts(answer: Any, low: int = 2, high: int = 64) -> Verdict:
     """Check the goal counts ``|G|`` in ``low … high`` for which the two label schemes differ.
 

@@ -14,7 +14,7 @@ from .common import ExerciseSetupError, Verdict, self_check, state_index, unansw
 __all__ = ["check_extended_reward", "check_evf_from_max", "check_greedy_optimal"]
 
 
-@self_check('3.1')
+@self_check("3.1")
 def check_extended_reward(answer: Any, task: Task, queries: Iterable[tuple[Any, Any, int]],
                           env: FourRooms | None = None) -> Verdict:
     """Check hand-computed values of the extended reward ``r̄(s, g, a)`` (Definition 1).
@@ -59,7 +59,7 @@ def check_extended_reward(answer: Any, task: Task, queries: Iterable[tuple[Any, 
     return verdict(False, f"Query {k} (s = {cell}, g = {gcell}, a = {ACTIONS[a]}) is wrong: {why}.", name)
 
 
-@self_check('3.2')
+@self_check("3.2")
 def check_evf_from_max(answer: Any, task: Task, env: FourRooms | None = None, atol: float = 1e-9) -> Verdict:
     """Check an EVF built from ``Q̄*_MAX`` and the task vector, against ``solve_evf(env, task)``.
 
@@ -95,7 +95,7 @@ def check_evf_from_max(answer: Any, task: Task, env: FourRooms | None = None, at
     return verdict(False, f"Wrong at {len(bad_goals)} goal(s), e.g. g = {env.goals[bad_goals[0]]}: {why}.", name)
 
 
-@self_check('3.3')
+@self_check("3.3")
 def check_greedy_optimal(answer: Any, task: Task, env: FourRooms | None = None, atol: float = 1e-9) -> Verdict:
     """Check that a policy (or an EVF's / a Q-table's greedy policy) is optimal for ``task``.
 

@@ -14,7 +14,7 @@ from .common import (ExerciseSetupError, Verdict, evf_answer, goal_cells, self_c
 __all__ = ["check_composition", "check_wrong_goals"]
 
 
-@self_check('4.1')
+@self_check("4.1")
 def check_composition(answer: Any, task: Task, env: FourRooms | None = None, atol: float = 1e-9) -> Verdict:
     """Check an EVF composed by hand (Theorem 2) against the planner's ``Q̄*`` of the composed task.
 
@@ -59,7 +59,7 @@ def check_composition(answer: Any, task: Task, env: FourRooms | None = None, ato
                     name)
 
 
-@self_check('4.2')
+@self_check("4.2")
 def check_wrong_goals(answer: Any, expression: str, learned: Mapping[str, Task],
                       env: FourRooms | None = None) -> Verdict:
     """Check the goals at which a composition over a small library goes wrong without ``Q̄_MAX``.

@@ -14,7 +14,7 @@ from .common import Verdict, goal_cells, self_check, sentence, unanswered, verdi
 __all__ = ["check_two_goal_product", "check_expression", "check_solvability"]
 
 
-@self_check('5.3')
+@self_check("5.3")
 def check_two_goal_product(answer: Any, env: FourRooms | None = None) -> Verdict:
     """Check two goals whose task is a single product over the base tasks.
 
@@ -50,7 +50,7 @@ def check_two_goal_product(answer: Any, env: FourRooms | None = None) -> Verdict
                            "whose labels differ in a single bit.", name)
 
 
-@self_check('5.1')
+@self_check("5.1")
 def check_expression(answer: Any, target: Task, learned: Mapping[str, Task],
                      env: FourRooms | None = None) -> Verdict:
     """Check a typed Boolean expression over the learned tasks' names against a target task.
@@ -89,7 +89,7 @@ def check_expression(answer: Any, target: Task, learned: Mapping[str, Task],
     return verdict(False, sentence(parts), name)
 
 
-@self_check('5.2')
+@self_check("5.2")
 def check_solvability(answer: Any, targets: Mapping[str, Task], learned: Mapping[str, Task]) -> Verdict:
     """Check a classification of target tasks as zero-shot ``"ok"``, ``"boolean"`` or ``"coverage"``.
 

@@ -39,7 +39,7 @@ def _lifetime(tasks: Iterable[Task]) -> list[bool]:
     return out
 
 
-@self_check('6.1')
+@self_check("6.1")
 def check_decisions(answer: Any, tasks: Iterable[Task]) -> Verdict:
     """Check Algorithm 1's learn/compose decisions for a sequence of tasks (True = learn).
 
@@ -65,7 +65,7 @@ def check_decisions(answer: Any, tasks: Iterable[Task]) -> Verdict:
     return verdict(False, f"Task {k} (0-based) is wrong: {why}. (Decisions after a wrong one depend on it.)", name)
 
 
-@self_check('6.2')
+@self_check("6.2")
 def check_decide(answer: Any, n_goals: int = 8, lifetimes: int = 30, seed: int = 0) -> Verdict:
     """Check a reader's ``decide(task, learned) -> bool`` (True = learn) on random lifetimes.
 

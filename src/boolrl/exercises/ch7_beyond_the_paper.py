@@ -14,7 +14,7 @@ from .common import ExerciseSetupError, Verdict, evf_answer, self_check, unanswe
 __all__ = ["check_masked_evf", "check_slip_gap"]
 
 
-@self_check('7.1')
+@self_check("7.1")
 def check_masked_evf(answer: Any, task: Task, learned: Mapping[str, Task], env: FourRooms | None = None,
                      atol: float = 1e-9) -> Verdict:
     """Check the goal-set view's EVF for ``task`` from a library that knows only some goals.
@@ -49,7 +49,7 @@ def check_masked_evf(answer: Any, task: Task, learned: Mapping[str, Task], env: 
     return verdict(False, f"Wrong at {len(bad)} goal(s), e.g. {env.goals[g]}: {why}.", name)
 
 
-@self_check('7.2')
+@self_check("7.2")
 def check_slip_gap(answer: Any, task: Task, slip_prob: float, rtol: float = 1e-6) -> Verdict:
     """Check the mean return gap ``mean_s (V*(s) − V^π(s))`` of the composed policy under slips.
 
