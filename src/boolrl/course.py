@@ -194,7 +194,7 @@ def _argument_of(name: str, check_source: str, solution: ast.Module, solution_so
     (the k-th call of ``check_f`` with the k-th), and the argument at the same position (or
     keyword) is taken.
     """
-    check_calls = _check_calls(ast.parse(check_source))
+    check_calls = _check_calls(_parse(check_source, "the check cell"))
     for call in check_calls:
         slots = [(i, a) for i, a in enumerate(call.args)] + [(k.arg, k.value) for k in call.keywords]
         slot = next((s for s, a in slots if isinstance(a, ast.Name) and a.id == name), None)
@@ -214,7 +214,7 @@ def _argument_of(name: str, check_source: str, solution: ast.Module, solution_so
 def solution_code(answer_source: str, solution_source: str, where: str, check_source: str = "") -> str:
     """The book's solution as code that sets the answer cell's names.
 
-    Top-level statements that call a check (the solution's own "✔" line) and
+    Top-level expression statements that call a check (the solution's own "✔" line) and
     ``# NBVAL_CHECK_OUTPUT`` markers are left out. A solution that assigns ``answer_X``
     needs nothing more; one that names its result ``solution_X`` gets ``answer_X =
     solution_X`` appended; otherwise ``answer_X`` is set to what the solution passes to its
@@ -224,7 +224,7 @@ def solution_code(answer_source: str, solution_source: str, where: str, check_so
     lines = solution_source.splitlines()
     drop = set()
     for node in tree.body:
-        if _check_calls(node):
+        if isinstance(node, ast.Expr) and _check_calls(node):  # a bare check (or print of one): its output only
             drop.update(range(node.lineno - 1, node.end_lineno))
     kept = [line for i, line in enumerate(lines) if i not in drop and line.strip() != "# NBVAL_CHECK_OUTPUT"]
     defined = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)}
