@@ -88,6 +88,12 @@ def test_an_exercise_without_all_three_roles_is_refused_by_name(tmp_path):
     twice["cells"][first.solution]["metadata"]["boolrl"]["role"] = "check"
     with pytest.raises(CourseError, match=rf"Exercise {re.escape(first.number)} has two check cells"):
         course_notebook(twice, chapter.name)
+    untagged = copy.deepcopy(book)
+    for cell in untagged["cells"]:
+        cell["metadata"].pop("boolrl", None)
+    for convert in (course_notebook, workbook_notebook):  # no metadata: its solutions cannot be found
+        with pytest.raises(CourseError, match=f"{chapter.name} has no exercises"):
+            convert(untagged, chapter.name)
     # From the command line: exit status 2, the reason on stderr, and nothing written.
     (tmp_path / "book").mkdir()
     (tmp_path / "book" / chapter.name).write_text(json.dumps(broken), encoding="utf-8")

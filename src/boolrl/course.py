@@ -305,12 +305,18 @@ def _code_cell(cell: dict, source: str) -> dict:
     return out
 
 
-def course_notebook(nb: dict, chapter: str) -> dict:
-    """A chapter as an nbgrader source notebook (see the module docstring)."""
+def _exercises(nb: dict, chapter: str) -> list[Exercise]:
+    """The chapter's exercises, refusing a chapter without any (its solutions could not be found)."""
     exercises = find_exercises(nb, chapter)
     if not exercises:
         raise CourseError(f"{chapter} has no exercises (no cells with boolrl exercise metadata)")
     _solution_only_names(nb, exercises, chapter)
+    return exercises
+
+
+def course_notebook(nb: dict, chapter: str) -> dict:
+    """A chapter as an nbgrader source notebook (see the module docstring)."""
+    exercises = _exercises(nb, chapter)
     cells = [dict(c) for c in nb["cells"]]
     for e in exercises:
         where = f"{chapter}, Exercise {e.number}"
@@ -330,8 +336,7 @@ def course_notebook(nb: dict, chapter: str) -> dict:
 
 def workbook_notebook(nb: dict, chapter: str) -> dict:
     """A chapter to work in: no solution cells, no outputs on answer and check cells."""
-    exercises = find_exercises(nb, chapter)
-    _solution_only_names(nb, exercises, chapter)
+    exercises = _exercises(nb, chapter)
     for e in exercises:
         answer_names(_source(nb["cells"][e.answer]), f"{chapter}, Exercise {e.number}'s answer cell")
     cleared = {i for e in exercises for i in (e.answer, e.check)}
