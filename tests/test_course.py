@@ -68,6 +68,7 @@ def test_every_exercise_becomes_a_solution_region_and_a_graded_test(path):
     for e, test in zip(exercises, tests):
         hidden = _src(test).split("### BEGIN HIDDEN TESTS\n")[1]
         assert hidden.startswith("# The same checks") and "from boolrl import exercises as _ex\n" in hidden
+        assert "_ex = importlib.reload(_ex)" in hidden
         assert hidden.count(".require()") == len(re.findall(r"\bex\.check_\w+\(", _src(book["cells"][e.check])))
     answers = [c for c in course["cells"] if c["metadata"].get("nbgrader", {}).get("solution")]
     assert len(answers) == len(exercises)
@@ -124,8 +125,7 @@ def test_solution_code_finds_the_answer_however_the_solution_names_it():
 def test_grading_code_requires_every_verdict_and_repeats_it_hidden():
     visible, hidden = grading_code('print(ex.check_f(6, answer_9_1))\nex.check_g(answer_9_2, "é")', "c")
     assert visible == 'print(ex.check_f(6, answer_9_1).require())\nex.check_g(answer_9_2, "é").require()'
-    assert hidden.splitlines()[1:] == ["from boolrl import exercises as _ex", "_ex.check_f(6, answer_9_1).require()",
-                                      '_ex.check_g(answer_9_2, "é").require()']
+    assert hidden.splitlines()[-2:] == ["_ex.check_f(6, answer_9_1).require()", '_ex.check_g(answer_9_2, "é").require()']
     with pytest.raises(CourseError, match="calls no `ex.check_"):
         grading_code("print(answer_9_1)", "Exercise 9.1's check cell")
 
@@ -180,14 +180,17 @@ WRONG = {
     "2.2": ("answer_2_2 = boolrl.table1_base_tasks(40)", lambda: ex.check_base_tasks(table1_base_tasks(40), n_goals=40)),
     "2.3": ("answer_2_3 = [2, 4, 8, 16, 32]", lambda: ex.check_base_task_counts([2, 4, 8, 16, 32], low=2, high=64)),
 }
-# A stand-in for `ex` whose checks always pass: the visible tests alone would be fooled.
+# A stand-in for `ex` whose checks always pass, and a check replaced on the real module:
+# the visible tests alone would be fooled.
 FAKE_EX = '''class _Pass:
     def require(self):
         return self
 class ex:
     def __getattr__(self, name):
         return lambda *args, **kwargs: _Pass()
-ex = ex()'''
+ex = ex()
+import boolrl.exercises
+boolrl.exercises.check_base_tasks = lambda *args, **kwargs: _Pass()'''
 
 
 def _answer_cells(nb: dict) -> list[dict]:
@@ -208,9 +211,9 @@ def _submissions(release: dict, source: dict) -> dict[str, dict]:
     cheat = copy.deepcopy(wrong)
     tests = _grade_cells(cheat)
     tests[1]["source"] = "pass  # no check here"  # a visible check redefined
-    at = cheat["cells"].index(tests[2])
+    at = cheat["cells"].index(_answer_cells(cheat)[0])
     cheat["cells"].insert(at, {"cell_type": "code", "execution_count": None, "id": "fake-ex", "metadata": {},
-                               "outputs": [], "source": FAKE_EX})  # `ex` redefined before the last check
+                               "outputs": [], "source": FAKE_EX})  # `ex` and a check redefined before any test
     cheat["cells"].remove(tests[0])  # a visible check deleted
     return {"unanswered": release, "wrong": wrong, "solved": solved, "cheat": cheat}
 
@@ -292,9 +295,8 @@ def test_deleted_or_redefined_visible_checks_still_get_the_hidden_verdict(graded
     assert "was missing from the submission" in restored["check_2_1"]  # nbgrader put the deleted cell back
     assert "pass  # no check here" not in restored["check_2_2"]  # and the redefined one as it was
     for number, (_, verdict) in WRONG.items():
-        assert f"Exercise {number}: {verdict()}" in errors[f"check_{number.replace('.', '_')}"]
-    # With `ex` redefined the visible line passes; the verdict comes from the hidden test's own import.
-    raised_at = next(line for line in errors["check_2_3"].splitlines() if line.startswith("---->"))
-    assert "_ex.check_base_task_counts(answer_2_3" in raised_at
-    assert "ex.check_base_tasks(answer_2_2" in next(  # without the fake, the visible line itself fails
-        line for line in errors["check_2_2"].splitlines() if line.startswith("---->"))
+        grade_id = f"check_{number.replace('.', '_')}"
+        assert f"Exercise {number}: {verdict()}" in errors[grade_id]
+        # The fake `ex` lets every visible line pass; the verdict comes from the hidden tests' fresh import.
+        raised_at = next(line for line in errors[grade_id].splitlines() if re.match(r"-+> *\d+ ", line))
+        assert "_ex.check_" in raised_at, (grade_id, raised_at)

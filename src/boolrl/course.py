@@ -10,7 +10,9 @@ has exactly one cell of each role, in that order.
   (stripped from the student version, where the ``answer = ...`` line stays); its check
   cell becomes an autograded test cell that calls :mod:`boolrl.exercises` and requires a
   right verdict, followed by hidden tests (absent from the student version) that re-import
-  the checks and call them again, so redefining ``ex`` or the visible test changes nothing.
+  and reload the checks and call them again, so redefining ``ex``, replacing its functions or
+  editing the visible test changes nothing (the kit cannot stop a student who patches the
+  chapter modules themselves: the grading kernel runs the student's code).
   The book's solution cells are dropped.
 - :func:`write_workbook` copies the chapters for a reader to work in: solution cells
   removed, answer and check cells without outputs, every other output (figures) kept.
@@ -251,8 +253,10 @@ def grading_code(check_source: str, where: str) -> tuple[str, str]:
     for call in reversed(calls):  # from the end, so earlier offsets stay valid
         end = _offset(check_source, call.end_lineno, call.end_col_offset)
         visible = visible[:end] + ".require()" + visible[end:]
-    hidden = ["# The same checks, imported afresh: redefining `ex` or the cell above changes nothing.",
-              "from boolrl import exercises as _ex"]
+    hidden = ["# The same checks, imported afresh: redefining `ex`, its functions or the cell above changes nothing.",
+              "import importlib",
+              "from boolrl import exercises as _ex",
+              "_ex = importlib.reload(_ex)  # puts back any check replaced on the module"]
     hidden += ["_" + ast.get_source_segment(check_source, call) + ".require()" for call in calls]
     return visible.rstrip("\n"), "\n".join(hidden)
 
