@@ -175,7 +175,7 @@ def test_workbook_copies_clean_chapters_and_never_touches_the_book(tmp_path):
 # ------------------------------------------------------------------------ the nbgrader round trip (slow)
 # Wrong answers for the round-trip chapter, and the verdicts the checks give them (computed here).
 WRONG = {
-    "2.1": ("answer_2_1_m6 = lambda a, b: a & b\nanswer_2_1_m9 = lambda a, b: a | b",
+    "2.1": ("answer_2_1 = (lambda a, b: a & b, lambda a, b: a | b)",
             lambda: ex.check_table1_expression(6, lambda a, b: a & b)),
     "2.2": ("answer_2_2 = boolrl.table1_base_tasks(40)", lambda: ex.check_base_tasks(table1_base_tasks(40), n_goals=40)),
     "2.3": ("answer_2_3 = [2, 4, 8, 16, 32]", lambda: ex.check_base_task_counts([2, 4, 8, 16, 32], low=2, high=64)),

@@ -42,7 +42,7 @@ from .expr import LogicError, check_name
 from .library_file import LibraryError, read_library, write_library
 from .minimise import Product, conflicting_goals, library_bits, products_expr, sum_of_products
 from .tasks import Task, as_bits
-from .world import FourRooms
+from .world import FourRooms, check_world
 
 __all__ = [
     "LibraryError",
@@ -237,9 +237,7 @@ class SkillLibrary:
     """
 
     def __init__(self, env: FourRooms):
-        if not isinstance(env, FourRooms):
-            raise LibraryError(f"env must be a FourRooms world, got {type(env).__name__}")
-        self.env = env
+        self.env = check_world(env, LibraryError)
         self.spec = env.spec_key
         self._names: list[str] = []
         self._tasks: list[Task] = []

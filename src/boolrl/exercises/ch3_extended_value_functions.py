@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import ACTIONS, EVF, STAY, FourRooms, Task, evaluate, extended_reward, solve_evf, solve_q
+from .. import ACTIONS, EVF, STAY, FourRooms, Task, WorldError, evaluate, extended_reward, solve_evf, solve_q
 from .common import ExerciseSetupError, Verdict, self_check, state_index, unanswered, verdict, world
 
 __all__ = ["check_extended_reward", "check_evf_from_max", "check_greedy_optimal"]
@@ -33,9 +33,10 @@ def check_extended_reward(answer: Any, task: Task, queries: Iterable[tuple[Any, 
     for cell, goal, a in queries:
         s = state_index(env, cell, "query cell")
         gkey = tuple(map(int, goal))
-        if gkey not in env.goals:
-            raise ExerciseSetupError(f"query goal {gkey} is not one of the world's goals")
-        qs.append((s, env.goals.index(gkey), int(a), tuple(cell), gkey))
+        try:
+            qs.append((s, env.goal_index(gkey), int(a), tuple(cell), gkey))
+        except WorldError:
+            raise ExerciseSetupError(f"query goal {gkey} is not one of the world's goals") from None
     if (v := unanswered(answer, name, f"a list of {len(qs)} numbers")) is not None:
         return v
     try:

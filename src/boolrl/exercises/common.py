@@ -16,7 +16,8 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from .. import ACTIONS, EVF, FourRooms, Task
+from .. import ACTIONS, EVF, FourRooms, Task, WorldError
+from ..world import check_world
 
 STRICT_ENV = "BOOLRL_EXERCISES"
 """Environment variable: ``BOOLRL_EXERCISES=strict`` makes every wrong or unanswered check raise."""
@@ -124,9 +125,7 @@ def world(env: FourRooms | None, slip_prob: float | None = None) -> FourRooms:
     """The world a question is asked in (default: the 40-goal Four Rooms)."""
     if env is None:
         return FourRooms(slip_prob=0.0 if slip_prob is None else slip_prob)
-    if not isinstance(env, FourRooms):
-        raise ExerciseSetupError(f"env must be a FourRooms world, got {type(env).__name__}")
-    return env
+    return check_world(env, ExerciseSetupError)
 
 
 def state_index(env: FourRooms, cell: Any, what: str) -> int:
@@ -183,9 +182,10 @@ def goal_cells(answer: Any, env: FourRooms, check: str) -> set[int] | Verdict:
                 raise ValueError
         except (TypeError, ValueError, IndexError):
             return verdict(False, f"{item!r} is not a (row, col) cell.", check)
-        if cell not in env.goals:
+        try:
+            out.add(env.goal_index(cell))
+        except WorldError:
             return verdict(False, f"{cell} is not one of the world's goals.", check)
-        out.add(env.goals.index(cell))
     return out
 
 
