@@ -32,9 +32,11 @@ html:
   home_page_in_navbar: true
 
 sphinx:
-  # book/_ext/offline_mathjax.py serves MathJax from the book itself (works offline).
+  # book/_ext/offline_mathjax.py serves MathJax from the book itself (works offline);
+  # book/_ext/a11y_fixes.py fixes what the accessibility audit (tests/browser) finds upstream.
   local_extensions:
     offline_mathjax: book/_ext
+    a11y_fixes: book/_ext
   config:
     html_show_copyright: false
     bibtex_reference_style: label

@@ -33,6 +33,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 MARK_VAR = "BOOLRL_BROWSER_TEST_MARK"
+SESSION_START = time.time()  # when this test session imported the harness
 _MARKS: list[str] = []  # every mark handed out in this test session, for the leftover check
 CHROMIUM_ARGS = [
     "--no-sandbox",
@@ -399,6 +400,22 @@ _IMAGE_STATE_JS = """async (img) => {
 }"""
 
 
+SCREENSHOTS_TAKEN: list[Path] = []  # every screenshot written in this session (see test_zz_leftovers)
+
+
+def screenshot(target, shots: Path | None, name: str, **kwargs) -> None:
+    """Save a screenshot of a page or locator into ``shots``, or do nothing when ``shots`` is None.
+
+    Screenshots are taken only when asked for (``BOOLRL_SCREENSHOTS=DIR``), so a test run
+    leaves no pictures in the temporary folder.
+    """
+    if shots is None:
+        return
+    path = shots / name
+    target.screenshot(path=str(path), **kwargs)
+    SCREENSHOTS_TAKEN.append(path)
+
+
 def image_state(locator) -> dict:
     """src, decoded size and SHA-256 of the bytes the browser shows for an <img>."""
     return locator.evaluate(_IMAGE_STATE_JS)
@@ -427,7 +444,7 @@ def _valuemap(root):
     return root.locator("img.boolrl-valuemap, .boolrl-valuemap img").first
 
 
-def check_goal_toggler(page, shots: Path, prefix: str, react_timeout: float = 15, index: int = 0) -> dict:
+def check_goal_toggler(page, shots: Path | None, prefix: str, react_timeout: float = 15, index: int = 0) -> dict:
     """The goal toggler (the ``index``-th on the page) renders; a goal click changes the map and expression."""
     from playwright.sync_api import expect
 
@@ -445,7 +462,7 @@ def check_goal_toggler(page, shots: Path, prefix: str, react_timeout: float = 15
     expect(expr, "expression (.boolrl-expression) not visible").to_be_visible()
     before_img = wait_until(lambda: (s := image_state(img))["width"] and s, 10, "the value map to decode")
     before_expr = text_state(expr)
-    toggler.screenshot(path=str(shots / f"{prefix}-toggler-before.png"))
+    screenshot(toggler, shots, f"{prefix}-toggler-before.png")
 
     target = goals.nth(0)
     was_active = "mod-active" in (target.get_attribute("class") or "")
@@ -460,12 +477,12 @@ def check_goal_toggler(page, shots: Path, prefix: str, react_timeout: float = 15
     )
     now_active = "mod-active" in (target.get_attribute("class") or "")
     assert now_active != was_active, "the clicked goal button did not change its state"
-    toggler.screenshot(path=str(shots / f"{prefix}-toggler-after-click.png"))
+    screenshot(toggler, shots, f"{prefix}-toggler-after-click.png")
     return {"goals": n, "expression_before": before_expr, "expression_after": after_expr,
             "image_before": before_img, "image_after": after_img}
 
 
-def check_expression_box(page, shots: Path, prefix: str, valid: tuple[str, str], invalid: str,
+def check_expression_box(page, shots: Path | None, prefix: str, valid: tuple[str, str], invalid: str,
                          react_timeout: float = 15, index: int = 0) -> dict:
     """A valid expression (Enter, then the Apply button) redraws; an invalid one shows an error."""
     from playwright.sync_api import expect
@@ -481,7 +498,7 @@ def check_expression_box(page, shots: Path, prefix: str, valid: tuple[str, str],
     for what, loc in [("input", field_), ("apply button", apply), ("value map", img), ("goals", goals)]:
         expect(loc, f"expression box: {what} not visible").to_be_visible()
     expect(error, "expression box: .boolrl-error element missing").to_have_count(1)
-    box.screenshot(path=str(shots / f"{prefix}-exprbox-before.png"))
+    screenshot(box, shots, f"{prefix}-exprbox-before.png")
 
     states = []
     for how, text in zip(("enter", "apply"), valid):
@@ -498,7 +515,7 @@ def check_expression_box(page, shots: Path, prefix: str, valid: tuple[str, str],
                    f"the goals shown to change after {how} on {text!r}")
         assert not error.inner_text().strip(), f"valid {text!r} shows an error: {error.inner_text()!r}"
         states.append((text, text_state(goals)))
-        box.screenshot(path=str(shots / f"{prefix}-exprbox-valid-{how}.png"))
+        screenshot(box, shots, f"{prefix}-exprbox-valid-{how}.png")
 
     good_img = image_state(img)
     good_goals = text_state(goals)
@@ -509,7 +526,7 @@ def check_expression_box(page, shots: Path, prefix: str, valid: tuple[str, str],
     time.sleep(0.5)  # give a wrong redraw the chance to arrive before we look
     assert image_state(img)["digest"] == good_img["digest"], "an invalid expression changed the value map"
     assert text_state(goals) == good_goals, "an invalid expression changed the goals shown"
-    box.screenshot(path=str(shots / f"{prefix}-exprbox-invalid.png"))
+    screenshot(box, shots, f"{prefix}-exprbox-invalid.png")
     return {"valid": states, "error": message}
 
 
@@ -536,9 +553,314 @@ def serve_directory(directory: Path):
         thread.join(10)
 
 
+def toc_files(toc_path: Path) -> list[str]:
+    """Every ``file:`` of a Jupyter Book 1.x _toc.yml (root first), in reading order."""
+    import yaml
+
+    toc = yaml.safe_load(toc_path.read_text())
+    files = [toc["root"]]
+
+    def walk(node):
+        if isinstance(node, dict):
+            if "file" in node:
+                files.append(node["file"])
+            for key in ("parts", "chapters", "sections"):
+                for child in node.get(key, []) or []:
+                    walk(child)
+        elif isinstance(node, list):
+            for child in node:
+                walk(child)
+
+    walk({k: v for k, v in toc.items() if k in ("parts", "chapters", "sections")})
+    return files
+
+
 def sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def which_chromium() -> str | None:
     return os.environ.get("BOOLRL_CHROMIUM") or shutil.which("chromium")
+
+
+# --------------------------------------------------------------------------- accessibility (axe-core)
+
+BROWSER_TESTS = Path(__file__).resolve().parent
+AXE_JS = BROWSER_TESTS / "node_modules" / "axe-core" / "axe.min.js"
+FAILING_IMPACTS = ("serious", "critical")
+
+
+class AxeUnavailable(RuntimeError):
+    """axe-core is not installed and could not be installed (no npm, or no registry)."""
+
+
+def _pinned_axe_version() -> str:
+    deps = json.loads((BROWSER_TESTS / "package.json").read_text())["dependencies"]
+    return deps["axe-core"]
+
+
+def _installed_axe_version() -> str | None:
+    meta = AXE_JS.parent / "package.json"
+    if not (AXE_JS.is_file() and meta.is_file()):
+        return None
+    return json.loads(meta.read_text()).get("version")
+
+
+def ensure_axe(timeout: float = 300) -> Path:
+    """Path of axe.min.js at the pinned version, installing it with ``npm ci`` if needed."""
+    if _installed_axe_version() == _pinned_axe_version():
+        return AXE_JS
+    npm = shutil.which("npm")
+    if npm is None:
+        raise AxeUnavailable("axe-core is not installed in tests/browser/node_modules and there is no "
+                             "`npm` to install it (apt-get install -y npm, or run .ci/run)")
+    cmd = [npm, "ci", "--prefix", str(BROWSER_TESTS), "--no-audit", "--no-fund", "--loglevel=error"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired as exc:
+        raise AxeUnavailable(f"`{' '.join(cmd)}` did not finish within {timeout} s") from exc
+    if proc.returncode != 0 or _installed_axe_version() != _pinned_axe_version():
+        raise AxeUnavailable(f"`{' '.join(cmd)}` failed ({proc.returncode}): {proc.stderr.strip()[-1500:]}")
+    return AXE_JS
+
+
+_AXE_RUN_JS = """async ([context, disabled]) => {
+  const rules = {};
+  for (const id of disabled) rules[id] = {enabled: false};
+  const result = await window.axe.run(context || document, {resultTypes: ['violations'], rules});
+  return {version: window.axe.version, url: result.url,
+          violations: result.violations.map(v => ({
+            id: v.id, impact: v.impact, help: v.help, helpUrl: v.helpUrl,
+            nodes: v.nodes.map(n => ({target: n.target.join(' '), html: n.html.slice(0, 300),
+                                      summary: n.failureSummary}))}))};
+}"""
+
+
+def run_axe(page, axe_js: Path, context=None, disabled: dict[str, str] | None = None) -> dict:
+    """Inject axe-core into ``page`` and audit ``context`` (a CSS selector, an axe context
+    object such as ``{"include": [...], "exclude": [...]}``, or None for the whole document).
+
+    ``disabled`` maps rule ids to the reason they are not run; the caller prints them.
+    Returns {"version", "url", "violations": [{id, impact, help, helpUrl, nodes: [...]}, ...]}.
+    """
+    if not page.evaluate("() => !!window.axe"):
+        page.add_script_tag(path=str(axe_js))
+    return page.evaluate(_AXE_RUN_JS, [context, sorted(disabled or {})])
+
+
+def failing_violations(report: dict, known: list[tuple[str, str, str]] = ()) -> tuple[list[dict], list[str]]:
+    """(serious or critical violations, known upstream ones set aside).
+
+    ``known`` lists (rule id, a substring of the element's axe target selector, reason): an
+    element of that rule whose target contains the substring is set aside with the reason
+    (and returned, so the test prints it). Every other element of the rule still fails.
+    """
+    bad, aside = [], []
+    for v in report["violations"]:
+        if v["impact"] not in FAILING_IMPACTS:
+            continue
+        keep = []
+        for n in v["nodes"]:
+            seen_as = n["target"] + " " + n["html"].split(">", 1)[0]
+            why = next((r for rule, where, r in known if rule == v["id"] and where in seen_as), None)
+            if why is None:
+                keep.append(n)
+            else:
+                key = f"[{v['impact']}] {v['id']}: {why}"
+                counts[key] = counts.get(key, 0) + 1
+        if keep:
+            bad.append({**v, "nodes": keep})
+    return bad, [f"{key} ({n} elements)" for key, n in counts.items()]
+
+
+def describe_violations(violations: list[dict], max_nodes: int = 3) -> str:
+    lines = []
+    for v in violations:
+        lines.append(f"[{v['impact']}] {v['id']}: {v['help']} ({len(v['nodes'])} elements) {v['helpUrl']}")
+        for n in v["nodes"][:max_nodes]:
+            lines.append(f"    {n['target']}: {n['html'][:160]}")
+            if n.get("summary"):
+                lines.append("      " + n["summary"].replace("\n", "\n      ")[:400])
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- reading a chapter unrun
+
+RAW_MYST = ("{cite:", "```{", ":::")  # MyST syntax JupyterLab would show as literal text
+RAW_MYST_ROLE = r"\{[a-z][\w:-]*\}`"  # any MyST role, e.g. {ref}`...` or {doc}`...`
+MATHS = r"(?<!\\)\$[^$\s][^$]*\$"  # $...$ or $$...$$ in a markdown source
+
+
+def open_notebook_unrun(page, lab: JupyterLab, path: str, timeout_ms: int = 90_000) -> None:
+    """Open ``path`` as a reader does, without running it; wait until every cell is rendered.
+
+    The first notebook loads JupyterLab itself; later ones open in the same page
+    (``docmanager:open``), which is much faster than reloading the application.
+    """
+    if page.url.startswith(lab.base) and page.evaluate("() => !!window.jupyterapp"):
+        page.evaluate("(path) => window.jupyterapp.commands.execute('docmanager:open', {path})", path)
+    else:
+        page.goto(lab.url(path), wait_until="domcontentloaded", timeout=timeout_ms)
+        page.wait_for_function("() => window.jupyterapp !== undefined", timeout=timeout_ms)
+    page.wait_for_function(f"() => {{ const p = {_panel(path)}; return !!(p && p.context.isReady); }}",
+                           timeout=timeout_ms)
+    page.evaluate(
+        f"""async () => {{ const p = {_panel(path)}; window.jupyterapp.shell.activateById(p.id);
+          await p.revealed; await Promise.all(p.content.widgets.map(c => c.ready));
+          p.content.widgets.forEach((c, i) => c.node.setAttribute('data-boolrl-cell', String(i))); }}"""
+    )
+
+
+def close_notebook_unrun(page, path: str, timeout_ms: int = 60_000) -> None:
+    """Close a notebook opened by :func:`open_notebook_unrun`, shutting its kernel down."""
+    page.evaluate(
+        f"""async () => {{ const p = {_panel(path)}; if (!p) return;
+          await p.sessionContext.ready;  // the kernel JupyterLab started on open
+          await p.sessionContext.shutdown(); p.context.model.dirty = false; p.dispose(); }}""",
+    )
+
+
+def markdown_cells(page, path: str, maths_timeout_ms: int = 30_000) -> list[dict]:
+    """Each rendered markdown cell: {index, source, text (what the reader sees), mjx (typeset maths)}.
+
+    Waits (up to ``maths_timeout_ms``) until every cell whose source has ``$`` maths has been
+    typeset, then returns whatever is there; the caller decides what is wrong.
+    """
+    import re
+
+    js = f"""() => {{ const p = {_panel(path)}; const out = [];
+      p.content.widgets.forEach((c, i) => {{
+        if (c.model.type !== 'markdown') return;
+        const r = c.node.querySelector('.jp-RenderedMarkdown');
+        out.push({{index: i, source: c.model.sharedModel.getSource(), rendered: !!(c.rendered && r),
+                   text: r ? r.innerText : '', mjx: r ? r.querySelectorAll('mjx-container').length : 0,
+                   // a ```{{note}} fence renders as a code block whose language is "{{note}}"
+                   directives: r ? Array.from(r.querySelectorAll('code[class*="language-{{"]'))
+                                     .map(e => e.className.replace(/^.*language-/, '').split(' ')[0]) : []}});
+      }});
+      return out; }}"""
+    deadline = time.monotonic() + maths_timeout_ms / 1000
+    while True:
+        cells = page.evaluate(js)
+        pending = [c for c in cells if re.search(MATHS, c["source"]) and not c["mjx"]]
+        if not pending or time.monotonic() > deadline:
+            return cells
+        time.sleep(0.25)
+
+
+def raw_myst_problems(cells: list[dict]) -> list[str]:
+    """Rendered markdown cells that show MyST syntax as literal text."""
+    import re
+
+    problems = []
+    for c in cells:
+        if not c["rendered"]:
+            problems.append(f"cell {c['index']}: markdown cell not rendered")
+            continue
+        found = [s for s in RAW_MYST if s in c["text"]] + re.findall(RAW_MYST_ROLE, c["text"])
+        if c["directives"]:
+            problems.append(f"cell {c['index']}: shows the MyST directive(s) {c['directives']} as a code block "
+                            "(```{...} is not Markdown; use a blockquote)")
+        if found:
+            line = next(ln for ln in c["text"].splitlines() if any(f in ln for f in found))
+            problems.append(f"cell {c['index']}: shows {sorted(set(found))} as text: {line.strip()[:120]!r}")
+    return problems
+
+
+def untypeset_maths(cells: list[dict]) -> list[str]:
+    """Markdown cells whose source has $ maths but whose rendering has no MathJax element."""
+    import re
+
+    return [f"cell {c['index']}: {m.group(0)[:60]!r} not typeset"
+            for c in cells if not c["mjx"] and (m := re.search(MATHS, c["source"]))]
+
+
+def notebook_solutions(nb_path: Path) -> list[dict]:
+    """Solution cells of a notebook file (metadata ``"boolrl": {"role": "solution"}``).
+
+    Each: {index, exercise, first_line, source, answer}: ``answer`` is the line of the
+    committed output that shows the verdict (the one with "✔"), else its first line.
+    """
+    nb = json.loads(nb_path.read_text())
+    found = []
+    for i, cell in enumerate(nb["cells"]):
+        meta = (cell.get("metadata") or {}).get("boolrl") or {}
+        if cell["cell_type"] != "code" or meta.get("role") != "solution":
+            continue
+        source = "".join(cell["source"]) if isinstance(cell["source"], list) else cell["source"]
+        text = []
+        for out in cell.get("outputs", []):
+            data = out.get("data", {})
+            chunk = out.get("text") or data.get("text/markdown") or data.get("text/plain") or ""
+            text.append("".join(chunk) if isinstance(chunk, list) else chunk)
+        lines = [ln.strip() for ln in "\n".join(text).splitlines() if ln.strip()]
+        answer = next((ln for ln in lines if "✔" in ln), lines[0] if lines else "")
+        found.append({"index": i, "exercise": str(meta.get("exercise", "?")), "source": source,
+                      "first_line": source.strip().splitlines()[0].strip() if source.strip() else "",
+                      "answer": answer})
+    return found
+
+
+def lab_cell_state(page, index: int) -> dict:
+    """What a reader sees of cell ``index`` (marked by :func:`open_notebook_unrun`)."""
+    cell = page.locator(f'[data-boolrl-cell="{index}"]')
+    return {
+        "text": cell.evaluate("(el) => el.innerText"),
+        "input_visible": cell.locator(".jp-InputArea").first.is_visible(),
+        "output_visible": cell.locator(".jp-OutputArea").first.is_visible(),
+        "output_placeholder_visible": cell.locator(".jp-OutputPlaceholder").first.is_visible(),
+    }
+
+
+def expand_lab_cell(page, index: int, timeout_ms: int = 10_000) -> dict:
+    """Click the collapsed cell's expanders (the ``⋯`` placeholders) as a reader does."""
+    from playwright.sync_api import expect
+
+    cell = page.locator(f'[data-boolrl-cell="{index}"]')
+    cell.scroll_into_view_if_needed()
+    placeholder = cell.locator(".jp-InputPlaceholder .jp-Placeholder-content").first
+    if placeholder.is_visible():
+        placeholder.click()
+        expect(cell.locator(".jp-InputArea").first).to_be_visible(timeout=timeout_ms)
+    placeholder = cell.locator(".jp-OutputPlaceholder .jp-Placeholder-content").first
+    if placeholder.is_visible():
+        placeholder.click()
+        expect(cell.locator(".jp-OutputArea").first).to_be_visible(timeout=timeout_ms)
+    return lab_cell_state(page, index)
+
+
+def solution_problems_lab(page, solution: dict) -> list[str]:
+    """A solution cell in JupyterLab, opened unrun: collapsed on open, readable after a click.
+
+    Collapsed means: neither its source (beyond the first line, which JupyterLab shows as
+    the collapsed cell's label) nor its printed answer is visible. After clicking the
+    expanders both are.
+    """
+    import re
+
+    where = f"Solution {solution['exercise']} (cell {solution['index']})"
+    problems = []
+    if not solution["answer"]:
+        problems.append(f"{where}: has no committed output to check (it must print the check's verdict)")
+    before = lab_cell_state(page, solution["index"])
+    if before["input_visible"]:
+        problems.append(f"{where}: its source is visible on open (metadata jupyter.source_hidden missing?)")
+    if before["output_visible"] or before["output_placeholder_visible"] or (
+            solution["answer"] and solution["answer"] in before["text"]):
+        problems.append(f"{where}: its printed answer is visible on open: {solution['answer']!r} "
+                        "(metadata jupyter.outputs_hidden missing?)")
+    hidden_lines = [ln.strip() for ln in solution["source"].strip().splitlines()[1:] if ln.strip()]
+    leaked = [ln for ln in hidden_lines if ln in before["text"]]
+    if leaked:
+        problems.append(f"{where}: source lines visible on open: {leaked[:3]}")
+    # JupyterLab labels a collapsed cell with its first line: that line must say no more than
+    # which solution this is, or the label itself gives the answer away.
+    if not re.fullmatch(r"#\s*Solution\s+\d+\.\d+\.?", solution["first_line"]):
+        problems.append(f"{where}: JupyterLab shows the first line of a collapsed cell, and it says more than "
+                        f"'# Solution {solution['exercise']}.': {solution['first_line']!r} (move the rest to line 2)")
+    after = expand_lab_cell(page, solution["index"])
+    if not after["input_visible"]:
+        problems.append(f"{where}: the source is not visible after clicking its expander")
+    if solution["answer"] and solution["answer"] not in after["text"]:
+        problems.append(f"{where}: the printed answer {solution['answer']!r} is not visible after clicking")
+    return problems

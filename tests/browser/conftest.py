@@ -6,8 +6,8 @@ as SKIPPED with the reason — never as passed — and a loud banner closes the 
 ``.ci/run`` sets ``BOOLRL_BROWSER_UNAVAILABLE=<why>`` when it could not install chromium.
 
 Environment variables:
-  BOOLRL_SCREENSHOTS   folder for the screenshots (default: a new temporary folder, printed
-                       at the end of the run)
+  BOOLRL_SCREENSHOTS   folder for screenshots of every check (default: none are taken, so a
+                       run leaves no pictures behind; the folder is printed at the end)
   BOOLRL_CHROMIUM      the browser binary (default: ``shutil.which("chromium")``)
   BOOLRL_BOOK_HTML     a built book to check instead of building one (see test_built_book.py)
 """
@@ -15,7 +15,6 @@ Environment variables:
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import pytest
@@ -37,12 +36,29 @@ def chromium_executable() -> str:
 
 
 @pytest.fixture(scope="session")
-def screenshots(chromium_executable) -> Path:
+def screenshots(chromium_executable) -> Path | None:
+    """The folder for screenshots, or None (take none) unless BOOLRL_SCREENSHOTS names one."""
     folder = os.environ.get("BOOLRL_SCREENSHOTS")
-    path = Path(folder) if folder else Path(tempfile.mkdtemp(prefix="boolrl-screenshots-"))
+    if not folder:
+        return None
+    path = Path(folder)
     path.mkdir(parents=True, exist_ok=True)
     _SCREENSHOTS.append(path)
     return path
+
+
+@pytest.fixture(scope="session")
+def axe_script(chromium_executable) -> Path:
+    """axe-core's ``axe.min.js`` (the version pinned in tests/browser/package.json).
+
+    .ci/run installs it; on a machine where it is missing it is installed here, once, with
+    ``npm ci --prefix tests/browser``, so the README's bare ``pytest`` needs no extra step.
+    Without npm the accessibility audits are reported as NOT RUN (skipped), never passed.
+    """
+    try:
+        return browserkit.ensure_axe()
+    except browserkit.AxeUnavailable as exc:
+        pytest.skip(f"browser tests NOT RUN (accessibility audit): {exc}")
 
 
 @pytest.fixture(scope="module")

@@ -1,5 +1,7 @@
 """The built HTML book, as a reader's browser shows it: every page in _toc.yml loads with no
-console errors, its maths is typeset by MathJax, and its figures are real images.
+console errors, its maths is typeset by MathJax, its figures are real images with alt text,
+it passes an axe-core accessibility audit (no serious or critical violations), and every
+exercise's solution — its source and its printed answer — stays hidden until clicked.
 
 Which HTML is checked (explicitly, printed in the test output):
   * by default the test BUILDS the book itself, into a temporary folder
@@ -32,26 +34,6 @@ from browserkit import REPO
 pytestmark = pytest.mark.browser
 
 FIGURE_MIMES = ("image/png", "image/svg+xml", "image/jpeg", "image/gif")
-
-
-def toc_files(toc_path: Path) -> list[str]:
-    """Every ``file:`` of a Jupyter Book 1.x _toc.yml (root first), in reading order."""
-    toc = yaml.safe_load(toc_path.read_text())
-    files = [toc["root"]]
-
-    def walk(node):
-        if isinstance(node, dict):
-            if "file" in node:
-                files.append(node["file"])
-            for key in ("parts", "chapters", "sections"):
-                for child in node.get(key, []) or []:
-                    walk(child)
-        elif isinstance(node, list):
-            for child in node:
-                walk(child)
-
-    walk({k: v for k, v in toc.items() if k in ("parts", "chapters", "sections")})
-    return files
 
 
 def source_of(stem: str) -> Path | None:
@@ -115,7 +97,7 @@ def book_site(tmp_path_factory, chromium_executable):
         yield base
 
 
-PAGES = toc_files(REPO / "_toc.yml")
+PAGES = browserkit.toc_files(REPO / "_toc.yml")
 
 # Console messages that are not the book's fault, each matched exactly and printed when
 # ignored (never silently). Anything else fails the page.
@@ -153,19 +135,15 @@ _PAGE_STATE_JS = """() => {
     mjx: document.querySelectorAll('mjx-container').length,
     untypeset: untypeset,
     merrors: Array.from(document.querySelectorAll('mjx-merror')).map(e => e.getAttribute('data-mjx-error') || e.textContent),
-    imgs: imgs.map(i => ({src: i.getAttribute('src'), complete: i.complete, w: i.naturalWidth})),
+    imgs: imgs.map(i => ({src: i.getAttribute('src'), alt: i.getAttribute('alt'), complete: i.complete,
+                          w: i.naturalWidth})),
     broken: Array.from(document.images).filter(i => !i.naturalWidth).map(i => i.getAttribute('src')),
   };
 }"""
 
 
-@pytest.mark.parametrize("stem", PAGES)
-def test_built_page(stem, book_site, page, screenshots):
-    source = source_of(stem)
-    assert source is not None, f"_toc.yml lists {stem!r} but no such source file exists"
-    external: list[str] = []
-    page.on("request", lambda req: external.append(req.url)
-            if not req.url.startswith((book_site, "data:", "blob:", "about:")) else None)
+def load_page(page, book_site: str, stem: str) -> None:
+    """Open ``stem``.html and wait until MathJax has typeset it and its images have loaded."""
     response = page.goto(f"{book_site}/{stem}.html", wait_until="load", timeout=60_000)
     assert response is not None and response.ok, f"{stem}.html: HTTP {response and response.status}"
     # MathJax typesets asynchronously after `load`; wait until it says it is done (or is absent).
@@ -175,10 +153,31 @@ def test_built_page(stem, book_site, page, screenshots):
         timeout=60_000,
     )
     page.wait_for_function("() => Array.from(document.images).every(i => i.complete)", timeout=30_000)
+
+
+def alt_problems(imgs: list[dict]) -> list[str]:
+    """Images with no alt text, or with the file name as alt (docutils' default when none is set)."""
+    bad = []
+    for i in imgs:
+        alt = (i["alt"] or "").strip()
+        src = i["src"] or ""
+        if not alt or alt == src or alt.lower().endswith((".png", ".svg", ".jpg", ".jpeg", ".gif")):
+            bad.append(f"{src.rsplit('/', 1)[-1][:24]}… alt={i['alt']!r}")
+    return bad
+
+
+@pytest.mark.parametrize("stem", PAGES)
+def test_built_page(stem, book_site, page, screenshots):
+    source = source_of(stem)
+    assert source is not None, f"_toc.yml lists {stem!r} but no such source file exists"
+    external: list[str] = []
+    page.on("request", lambda req: external.append(req.url)
+            if not req.url.startswith((book_site, "data:", "blob:", "about:")) else None)
+    load_page(page, book_site, stem)
     page.wait_for_timeout(300)  # late console errors (e.g. a font) get their chance
     state = page.evaluate(_PAGE_STATE_JS)
     name = stem.replace("/", "_")
-    page.screenshot(path=str(screenshots / f"book-{name}.png"), full_page=True)
+    browserkit.screenshot(page, screenshots, f"book-{name}.png", full_page=True)
 
     problems = []
     errors, ignored = split_console(page.boolrl_errors, book_site)
@@ -200,4 +199,106 @@ def test_built_page(stem, book_site, page, screenshots):
     shown = sum(1 for i in state["imgs"] if i["w"])
     if shown < need:
         problems.append(f"the source has {need} figures but the page shows {shown} loaded images")
+    no_alt = alt_problems(state["imgs"])
+    if no_alt:
+        problems.append(f"{len(no_alt)} images without alt text (set the cell's metadata "
+                        f"mystnb.image.alt), e.g. {no_alt[:3]}")
     assert not problems, f"{stem}.html:\n" + "\n".join(problems)
+
+
+# ----------------------------------------------------------------- accessibility
+
+# axe rules not run on the built pages, each with the reason (printed by the test). Empty = all run.
+BOOK_AXE_DISABLED: dict[str, str] = {}
+# Serious/critical elements set aside as upstream (rule, target substring, reason). Empty = none.
+BOOK_AXE_KNOWN_UPSTREAM: list[tuple[str, str, str]] = []
+
+
+@pytest.mark.parametrize("stem", PAGES)
+def test_built_page_accessible(stem, book_site, page, axe_script):
+    """axe-core on the whole page, every toggle opened (so hidden solutions are audited too):
+    no serious or critical violations."""
+    load_page(page, book_site, stem)
+    page.evaluate("() => document.querySelectorAll('details').forEach(d => { d.open = true; })")
+    for rule, why in BOOK_AXE_DISABLED.items():
+        print(f"axe rule {rule} not run on the book: {why}")
+    report = browserkit.run_axe(page, axe_script, disabled=BOOK_AXE_DISABLED)
+    print(f"axe-core {report['version']} on {stem}.html: {len(report['violations'])} violations\n"
+          + browserkit.describe_violations(report["violations"], 1))
+    bad, aside = browserkit.failing_violations(report, BOOK_AXE_KNOWN_UPSTREAM)
+    for line in aside:
+        print(f"known upstream, not fixable from our configuration: {line}")
+    assert not bad, f"{stem}.html:\n" + browserkit.describe_violations(bad)
+
+
+# ----------------------------------------------------------------- solutions hidden until clicked
+
+
+def exercise_headings(source: Path) -> list[str]:
+    """The N.k of every ``### Exercise N.k`` heading of a notebook."""
+    import re
+
+    nb = json.loads(source.read_text())
+    return [m.group(1) for c in nb["cells"] if c["cell_type"] == "markdown"
+            for m in re.finditer(r"^###\s+Exercise\s+(\d+\.\d+)", "".join(c["source"]), flags=re.M)]
+
+
+CHAPTERS_WITH_EXERCISES = [stem for stem in PAGES if (src := source_of(stem)) is not None
+                           and src.suffix == ".ipynb" and exercise_headings(src)]
+
+# The i-th div.cell of the page whose input starts with `first_line` (textContent: hidden text too).
+_FIND_CELL_JS = """(firstLine) => {
+  const cells = Array.from(document.querySelectorAll('div.cell'));
+  return cells.map((c, i) => [i, c.querySelector('.cell_input')])
+    .filter(([i, inp]) => inp && inp.textContent.trim().startsWith(firstLine)).map(([i]) => i);
+}"""
+
+
+@pytest.mark.parametrize("stem", CHAPTERS_WITH_EXERCISES)
+def test_built_solutions_hidden_until_clicked(stem, book_site, page):
+    """Each solution's source and printed answer are hidden on the page, and shown by its toggle."""
+    from playwright.sync_api import expect
+
+    source = source_of(stem)
+    solutions = browserkit.notebook_solutions(source)
+    missing = [k for k in exercise_headings(source) if k not in {s["exercise"] for s in solutions}]
+    assert not missing, f"{stem}: exercises with no solution cell (metadata boolrl.role = 'solution'): {missing}"
+    load_page(page, book_site, stem)
+    article = page.locator("article").first
+    problems = []
+    for sol in solutions:
+        where = f"Solution {sol['exercise']}"
+        found = page.evaluate(_FIND_CELL_JS, sol["first_line"])
+        if len(found) != 1:
+            problems.append(f"{where}: expected one cell starting {sol['first_line']!r} on the page, found {len(found)}")
+            continue
+        cell = page.locator("div.cell").nth(found[0])
+        output = cell.locator(".cell_output").first
+        if output.count() == 0:
+            problems.append(f"{where}: prints nothing on the page (it must show the check's verdict)")
+            continue
+        printed = [ln.strip() for ln in output.evaluate("(el) => el.textContent").splitlines() if ln.strip()]
+        answer = next((ln for ln in printed if "✔" in ln), None)
+        if answer is None:
+            problems.append(f"{where}: its output shows no '✔' verdict: {printed[:2]}")
+            continue
+        # Hidden: not rendered (inside a closed <details>), so neither visible nor in the page's text.
+        if output.is_visible() or answer in article.inner_text():
+            problems.append(f"{where}: its printed answer {answer!r} is visible before clicking")
+        if cell.locator(".cell_input").first.is_visible():
+            problems.append(f"{where}: its source is visible before clicking")
+        toggle = cell.locator("summary").first
+        if toggle.count() == 0:
+            problems.append(f"{where}: no toggle (<summary>) to show it: is the cell tagged hide-cell?")
+            continue
+        toggle.click()
+        try:
+            expect(output).to_be_visible(timeout=5_000)
+        except AssertionError:
+            problems.append(f"{where}: its output is still hidden after clicking the toggle")
+            continue
+        if answer not in article.inner_text():
+            problems.append(f"{where}: its printed answer {answer!r} is not readable after clicking")
+        if not cell.locator(".cell_input").first.is_visible():
+            problems.append(f"{where}: its source is not visible after clicking the toggle")
+    assert not problems, f"{stem}.html:\n  " + "\n  ".join(problems)

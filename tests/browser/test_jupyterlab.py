@@ -1,9 +1,13 @@
-"""A reader's session in JupyterLab: open a chapter, run all cells, play with the widgets.
+"""A reader's session in JupyterLab: open a chapter, run all cells, play with the widgets;
+and read every chapter as it opens, unrun: the Markdown renders (no raw MyST, maths typeset),
+each solution is collapsed until its expander is clicked, and chapter 1 passes an axe-core
+accessibility audit.
 
 One JupyterLab server (module scope) serves a temporary copy of the repository's ``book/``
 plus generated stand-in notebooks. The stand-ins use ``standin_widgets.py`` (same DOM
 contract as ``boolrl.widgets``) and show that the checks pass on a live widget and fail on
-one that renders but does not react, and on a cell that raises.
+one that renders but does not react, and on a cell that raises; a second, unrun stand-in
+shows that the reading checks catch raw MyST and a solution left visible.
 """
 
 from __future__ import annotations
@@ -21,6 +25,25 @@ pytestmark = pytest.mark.browser
 
 CHAPTER4 = "book/04_zero_shot_composition.ipynb"
 STANDIN = "standin/standin.ipynb"
+READING_STANDIN = "standin/reading.ipynb"
+# Every notebook page of the book, in reading order (index first).
+NOTEBOOKS = [f"{stem}.ipynb" for stem in browserkit.toc_files(REPO / "_toc.yml") if (REPO / f"{stem}.ipynb").exists()]
+AUDITED = "book/01_four_rooms.ipynb"  # the chapter the accessibility audit reads in JupyterLab
+# axe rules not run in JupyterLab, each with the reason (printed by the audit). Empty = all run.
+LAB_AXE_DISABLED: dict[str, str] = {}
+# Serious/critical violations of JupyterLab's own interface (not of the chapter), which no
+# setting of ours changes: (axe rule, a substring of the element's selector, reason). Each
+# element set aside is printed; the same rule on any other element (our content) still fails.
+_JL = "JupyterLab 4.6 itself"
+LAB_AXE_KNOWN_UPSTREAM: list[tuple[str, str, str]] = [
+    ("aria-allowed-attr", "<jp-button",
+     f"{_JL}: toolbar buttons (the toolkit's jp-button, also the debugger's and nbgrader's) carry aria-pressed"),
+    ("aria-input-field-name", ".cm-content", f"{_JL}: cell editors (CodeMirror 6, role=textbox) have no accessible name"),
+    ("aria-required-children", ".jp-WindowedPanel-viewport",
+     f"{_JL}: the notebook (role=feed) contains cells that are not role=article"),
+    ("button-name", ".jp-collapseHeadingButton", f"{_JL}: the collapse-heading buttons have no label"),
+]
+
 
 
 def _standin_notebook() -> nbformat.NotebookNode:
@@ -41,6 +64,30 @@ def _standin_notebook() -> nbformat.NotebookNode:
     return nb
 
 
+def _solution_cell(k: str, hidden: bool, answer: str) -> nbformat.NotebookNode:
+    cell = nbformat.v4.new_code_cell(f"# Solution {k}\nprint({answer!r})", execution_count=1, outputs=[
+        nbformat.v4.new_output("stream", name="stdout", text=answer + "\n")])
+    cell.metadata["boolrl"] = {"exercise": k, "role": "solution"}
+    if hidden:
+        cell.metadata["jupyter"] = {"source_hidden": True, "outputs_hidden": True}
+        cell.metadata["tags"] = ["hide-cell"]
+    return cell
+
+
+def _reading_standin_notebook() -> nbformat.NotebookNode:
+    """Opened unrun: a raw MyST role, an admonition, maths, a hidden and a visible solution."""
+    nb = nbformat.v4.new_notebook()
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nb.cells = [
+        nbformat.v4.new_markdown_cell("# Reading stand-in\n\nMaths $\\bar Q(s, g, a)$ and a plain sentence."),
+        nbformat.v4.new_markdown_cell("As shown by {cite:p}`nanguetasse2020logical`, composition works."),
+        nbformat.v4.new_markdown_cell("```{note}\nAn admonition JupyterLab cannot render.\n```"),
+        _solution_cell("9.1", hidden=True, answer="✔ Right. The hidden answer is 42."),
+        _solution_cell("9.2", hidden=False, answer="✔ Right. The visible answer is 43."),
+    ]
+    return nb
+
+
 @pytest.fixture(scope="module")
 def lab(tmp_path_factory):
     root = tmp_path_factory.mktemp("lab-root")
@@ -54,6 +101,7 @@ def lab(tmp_path_factory):
     standin.mkdir()
     shutil.copy2(Path(__file__).with_name("standin_widgets.py"), standin)
     nbformat.write(_standin_notebook(), standin / STANDIN.split("/")[1])
+    nbformat.write(_reading_standin_notebook(), standin / READING_STANDIN.split("/")[1])
     server = browserkit.JupyterLab.started(root, tmp_path_factory.mktemp("lab-home"))
     yield server
     killed = server.stop()
@@ -67,7 +115,7 @@ def _opened(browser, lab, shots: Path, path: str, name: str):
     try:
         browserkit.open_notebook(tab, lab, path)
         report = browserkit.run_all(tab, path)
-        tab.screenshot(path=str(shots / f"{name}-after-run-all.png"))
+        browserkit.screenshot(tab, shots, f"{name}-after-run-all.png")
         yield tab, report
         browserkit.close_notebook(tab, path)
     finally:
@@ -139,3 +187,125 @@ def test_chapter4_expression_box(chapter4, screenshots):
     box = browserkit.check_expression_box(tab, screenshots, "chapter4", ("A & ~B", "B | C"), "A & (B |")
     assert "position" in box["error"], box["error"]  # the parser says where it stopped
     browserkit.assert_no_console_errors(tab.boolrl_errors, CHAPTER4)
+
+
+# ----------------------------------------------------------------- reading the chapters unrun
+
+
+@pytest.fixture(scope="module")
+def reading(browser, lab, screenshots):
+    """Every notebook opened in JupyterLab as a reader finds it (not run), one at a time.
+
+    For each: the rendered markdown cells, the raw-MyST and maths problems, the solution
+    problems (each solution checked collapsed, then expanded by clicking), and for AUDITED
+    the axe-core report taken as the chapter opens. An error while reading one notebook is
+    recorded for its tests, not raised here, so the others are still read.
+    """
+    try:
+        axe_script = browserkit.ensure_axe()
+    except browserkit.AxeUnavailable as exc:
+        axe_script = exc
+    tab = new_tab(browser)
+    seen = {}
+    try:
+        for path in [READING_STANDIN, *NOTEBOOKS]:
+            record = {"error": None, "axe": None}
+            try:
+                browserkit.open_notebook_unrun(tab, lab, path)
+                cells = browserkit.markdown_cells(tab, path)
+                record["markdown"] = cells
+                record["myst"] = browserkit.raw_myst_problems(cells)
+                record["maths"] = browserkit.untypeset_maths(cells)
+                if path == AUDITED:
+                    record["axe"] = (browserkit.run_axe(tab, axe_script, disabled=LAB_AXE_DISABLED)
+                                     if isinstance(axe_script, Path) else {"unavailable": str(axe_script)})
+                browserkit.screenshot(tab, screenshots, f"lab-read-{Path(path).stem}.png")
+                sources = lab.root / path
+                record["solutions"] = {
+                    s["exercise"]: browserkit.solution_problems_lab(tab, s)
+                    for s in browserkit.notebook_solutions(sources)
+                }
+                record["errors"] = list(tab.boolrl_errors)
+                browserkit.close_notebook_unrun(tab, path)
+            except Exception as exc:  # recorded: every test of this notebook reports it
+                record["error"] = f"{type(exc).__name__}: {exc}"
+            tab.boolrl_errors.clear()
+            seen[path] = record
+        yield seen
+    finally:
+        tab.close()
+
+
+def _read(reading, path: str) -> dict:
+    record = reading[path]
+    assert record["error"] is None, f"{path}: could not be read in JupyterLab: {record['error']}"
+    return record
+
+
+def _exercise_headings(path: Path) -> list[str]:
+    import re
+
+    nb = nbformat.read(path, as_version=4)
+    return [m.group(1) for c in nb.cells if c.cell_type == "markdown"
+            for m in re.finditer(r"^###\s+Exercise\s+(\d+\.\d+)", c.source, flags=re.M)]
+
+
+def test_reading_checks_can_fail(reading):
+    """On the stand-in: raw MyST is caught, the visible solution fails, the hidden one passes."""
+    record = _read(reading, READING_STANDIN)
+    assert any("{cite:" in p for p in record["myst"]), record["myst"]
+    assert any("directive(s) ['{note}']" in p for p in record["myst"]), record["myst"]
+    assert not record["maths"], record["maths"]
+    assert record["solutions"]["9.1"] == [], record["solutions"]["9.1"]
+    assert any("visible on open" in p for p in record["solutions"]["9.2"]), record["solutions"]["9.2"]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS)
+def test_lab_markdown_has_no_raw_myst(reading, path):
+    """JupyterLab renders every markdown cell with no literal MyST ({cite:..., ```{...}, :::)."""
+    record = _read(reading, path)
+    assert record["markdown"], f"{path}: no rendered markdown cells found"
+    assert not record["myst"], f"{path}: JupyterLab shows raw MyST:\n  " + "\n  ".join(record["myst"])
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS)
+def test_lab_maths_typeset(reading, path):
+    record = _read(reading, path)
+    with_maths = [c for c in record["markdown"] if c["mjx"]]
+    assert not record["maths"], f"{path}: maths not typeset by MathJax in JupyterLab:\n  " + "\n  ".join(record["maths"])
+    if any("$" in c["source"] for c in record["markdown"]):
+        assert with_maths, f"{path}: the chapter has maths but no MathJax element rendered"
+
+
+@pytest.mark.parametrize("path", [p for p in NOTEBOOKS if _exercise_headings(REPO / p)])
+def test_lab_solutions_collapsed_until_clicked(reading, path):
+    """Each exercise's solution, opened unrun: source and printed answer hidden, shown on click."""
+    record = _read(reading, path)
+    headings = _exercise_headings(REPO / path)
+    missing = [k for k in headings if k not in record["solutions"]]
+    assert not missing, (f"{path}: exercises with no solution cell (metadata boolrl.role = 'solution'): "
+                         f"{missing}")
+    problems = [p for k in sorted(record["solutions"]) for p in record["solutions"][k]]
+    assert not problems, f"{path}:\n  " + "\n  ".join(problems)
+    assert not record["errors"], f"{path}: browser console errors:\n  " + "\n  ".join(record["errors"])
+
+
+def test_lab_chapter_accessible(reading):
+    """axe-core on a chapter as JupyterLab shows it: no serious or critical violations."""
+    record = _read(reading, AUDITED)
+    report = record["axe"]
+    if "unavailable" in report:
+        pytest.skip(f"browser tests NOT RUN (accessibility audit): {report['unavailable']}")
+    for rule, why in LAB_AXE_DISABLED.items():
+        print(f"axe rule {rule} not run in JupyterLab: {why}")
+    print(f"axe-core {report['version']} on {AUDITED} in JupyterLab: "
+          f"{len(report['violations'])} violations\n" + browserkit.describe_violations(report["violations"], 1))
+    bad, aside = browserkit.failing_violations(report, LAB_AXE_KNOWN_UPSTREAM)
+    for line in aside:
+        print(f"known upstream, not fixable from our configuration: {line}")
+    hint = ""
+    if any(v["id"] == "image-alt" for v in bad):
+        hint = ("\n(JupyterLab 4.6 draws an image/png output as <img> with no alt and reads none from metadata: "
+                "a figure shows its alt text in JupyterLab only if its output also carries text/html "
+                "<img alt=...>, which JupyterLab prefers to image/png.)")
+    assert not bad, f"{AUDITED} in JupyterLab:\n" + browserkit.describe_violations(bad) + hint
