@@ -651,11 +651,11 @@ def run_axe(page, axe_js: Path, context=None, disabled: dict[str, str] | None = 
 def failing_violations(report: dict, known: list[tuple[str, str, str]] = ()) -> tuple[list[dict], list[str]]:
     """(serious or critical violations, known upstream ones set aside).
 
-    ``known`` lists (rule id, a substring of the element's axe target selector, reason): an
-    element of that rule whose target contains the substring is set aside with the reason
-    (and returned, so the test prints it). Every other element of the rule still fails.
+    ``known`` lists (rule id, a substring of the element's axe target selector or opening tag,
+    reason): an element of that rule matching the substring is set aside with the reason (and
+    counted in the returned lines, so the test prints it). Every other element still fails.
     """
-    bad, aside = [], []
+    bad, counts = [], {}
     for v in report["violations"]:
         if v["impact"] not in FAILING_IMPACTS:
             continue
