@@ -775,6 +775,19 @@ def untypeset_maths(cells: list[dict]) -> list[str]:
             for c in cells if not c["mjx"] and (m := re.search(MATHS, c["source"]))]
 
 
+def exercise_headings(nb_path: Path) -> list[str]:
+    """The N.k of every ``### Exercise N.k`` heading in a notebook's markdown cells."""
+    import re
+
+    nb = json.loads(nb_path.read_text())
+    found = []
+    for cell in nb["cells"]:
+        if cell["cell_type"] == "markdown":
+            text = "".join(cell["source"]) if isinstance(cell["source"], list) else cell["source"]
+            found += re.findall(r"^###\s+Exercise\s+(\d+\.\d+)", text, flags=re.M)
+    return found
+
+
 def notebook_solutions(nb_path: Path) -> list[dict]:
     """Solution cells of a notebook file (metadata ``"boolrl": {"role": "solution"}``).
 

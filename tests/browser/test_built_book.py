@@ -234,17 +234,8 @@ def test_built_page_accessible(stem, book_site, page, axe_script):
 # ----------------------------------------------------------------- solutions hidden until clicked
 
 
-def exercise_headings(source: Path) -> list[str]:
-    """The N.k of every ``### Exercise N.k`` heading of a notebook."""
-    import re
-
-    nb = json.loads(source.read_text())
-    return [m.group(1) for c in nb["cells"] if c["cell_type"] == "markdown"
-            for m in re.finditer(r"^###\s+Exercise\s+(\d+\.\d+)", "".join(c["source"]), flags=re.M)]
-
-
 CHAPTERS_WITH_EXERCISES = [stem for stem in PAGES if (src := source_of(stem)) is not None
-                           and src.suffix == ".ipynb" and exercise_headings(src)]
+                           and src.suffix == ".ipynb" and browserkit.exercise_headings(src)]
 
 # The i-th div.cell of the page whose input starts with `first_line` (textContent: hidden text too).
 _FIND_CELL_JS = """(firstLine) => {
@@ -261,7 +252,7 @@ def test_built_solutions_hidden_until_clicked(stem, book_site, page):
 
     source = source_of(stem)
     solutions = browserkit.notebook_solutions(source)
-    missing = [k for k in exercise_headings(source) if k not in {s["exercise"] for s in solutions}]
+    missing = [k for k in browserkit.exercise_headings(source) if k not in {s["exercise"] for s in solutions}]
     assert not missing, f"{stem}: exercises with no solution cell (metadata boolrl.role = 'solution'): {missing}"
     load_page(page, book_site, stem)
     article = page.locator("article").first

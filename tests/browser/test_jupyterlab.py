@@ -242,14 +242,6 @@ def _read(reading, path: str) -> dict:
     return record
 
 
-def _exercise_headings(path: Path) -> list[str]:
-    import re
-
-    nb = nbformat.read(path, as_version=4)
-    return [m.group(1) for c in nb.cells if c.cell_type == "markdown"
-            for m in re.finditer(r"^###\s+Exercise\s+(\d+\.\d+)", c.source, flags=re.M)]
-
-
 def test_reading_checks_can_fail(reading):
     """On the stand-in: raw MyST is caught, the visible solution fails, the hidden one passes."""
     record = _read(reading, READING_STANDIN)
@@ -277,11 +269,11 @@ def test_lab_maths_typeset(reading, path):
         assert with_maths, f"{path}: the chapter has maths but no MathJax element rendered"
 
 
-@pytest.mark.parametrize("path", [p for p in NOTEBOOKS if _exercise_headings(REPO / p)])
+@pytest.mark.parametrize("path", [p for p in NOTEBOOKS if browserkit.exercise_headings(REPO / p)])
 def test_lab_solutions_collapsed_until_clicked(reading, path):
     """Each exercise's solution, opened unrun: source and printed answer hidden, shown on click."""
     record = _read(reading, path)
-    headings = _exercise_headings(REPO / path)
+    headings = browserkit.exercise_headings(REPO / path)
     missing = [k for k in headings if k not in record["solutions"]]
     assert not missing, (f"{path}: exercises with no solution cell (metadata boolrl.role = 'solution'): "
                          f"{missing}")
