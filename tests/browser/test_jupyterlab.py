@@ -286,6 +286,7 @@ def test_lab_chapter_accessible(reading):
     """axe-core on a chapter as JupyterLab shows it: no serious or critical violations."""
     record = _read(reading, AUDITED)
     report = record["axe"]
+    assert report is not None, f"{AUDITED} was read but not audited"
     if "unavailable" in report:
         pytest.skip(f"browser tests NOT RUN (accessibility audit): {report['unavailable']}")
     for rule, why in LAB_AXE_DISABLED.items():
