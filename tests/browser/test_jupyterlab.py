@@ -32,16 +32,17 @@ AUDITED = "book/01_four_rooms.ipynb"  # the chapter the accessibility audit read
 # axe rules not run in JupyterLab, each with the reason (printed by the audit). Empty = all run.
 LAB_AXE_DISABLED: dict[str, str] = {}
 # Serious/critical violations of JupyterLab's own interface (not of the chapter), which no
-# setting of ours changes: (axe rule, a substring of the element's selector, reason). Each
-# element set aside is printed; the same rule on any other element (our content) still fails.
+# setting of ours changes: (axe rule, a substring of the element's selector or opening tag,
+# reason). Each element set aside is printed; the same rule on any other element (our
+# content, e.g. a figure without alt text) still fails.
 _JL = "JupyterLab 4.6 itself"
 LAB_AXE_KNOWN_UPSTREAM: list[tuple[str, str, str]] = [
     ("aria-allowed-attr", "<jp-button",
      f"{_JL}: toolbar buttons (the toolkit's jp-button, also the debugger's and nbgrader's) carry aria-pressed"),
-    ("aria-input-field-name", ".cm-content", f"{_JL}: cell editors (CodeMirror 6, role=textbox) have no accessible name"),
-    ("aria-required-children", ".jp-WindowedPanel-viewport",
+    ("aria-input-field-name", "cm-content", f"{_JL}: cell editors (CodeMirror 6, role=textbox) have no accessible name"),
+    ("aria-required-children", "jp-WindowedPanel-viewport",
      f"{_JL}: the notebook (role=feed) contains cells that are not role=article"),
-    ("button-name", ".jp-collapseHeadingButton", f"{_JL}: the collapse-heading buttons have no label"),
+    ("button-name", "jp-collapseHeadingButton", f"{_JL}: the collapse-heading buttons have no label"),
 ]
 
 
