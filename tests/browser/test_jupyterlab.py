@@ -12,6 +12,7 @@ shows that the reading checks catch raw MyST and a solution left visible.
 
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 
@@ -185,7 +186,13 @@ def test_chapter4_goal_toggler(chapter4, screenshots):
 def test_chapter4_expression_box(chapter4, screenshots):
     tab, _ = chapter4
     assert "ExpressionBox" in (REPO / CHAPTER4).read_text(), f"{CHAPTER4} shows no ExpressionBox"
-    box = browserkit.check_expression_box(tab, screenshots, "chapter4", ("A & ~B", "B | C"), "A & (B |")
+    # The skills' names (A, B, … or M_a, M_b, …) are the ones in the box's own first expression.
+    shown = tab.locator(".boolrl-expression-box").first.locator(".boolrl-expr-input input").first.input_value()
+    names = list(dict.fromkeys(n for n in re.findall(r"[A-Za-z_]\w*", shown)
+                               if n.lower() not in {"and", "or", "not", "true", "false"}))
+    assert len(names) >= 3, f"the expression box starts with {shown!r}: expected three skill names in it"
+    a, b, c = names[:3]
+    box = browserkit.check_expression_box(tab, screenshots, "chapter4", (f"{a} & ~{b}", f"{b} | {c}"), f"{a} & ({b} |")
     assert "position" in box["error"], box["error"]  # the parser says where it stopped
     browserkit.assert_no_console_errors(tab.boolrl_errors, CHAPTER4)
 
