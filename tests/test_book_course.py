@@ -10,6 +10,7 @@ teacher page's generated tables equal to what :mod:`boolrl.book` generates now.
 from __future__ import annotations
 
 import ast
+import html
 import json
 import re
 from pathlib import Path
@@ -304,6 +305,21 @@ def test_every_figure_has_alt_text(path):
         for text in _output_texts(cell):
             for img in re.findall(r"<img\b[^>]*>", text):
                 assert re.search(r'\balt="[^"]+"', img), f"{path.name} cell {i}: an <img> without alt text"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=_ids(NOTEBOOKS))
+def test_committed_outputs_are_tidy(path):
+    """What JupyterLab shows on open: each figure also as an <img> with its alt text (JupyterLab's
+    PNG renderer sets none), and no live widget views (dead without a kernel; stills show instead)."""
+    for i, cell in enumerate(_nb(path)["cells"]):
+        for out in cell.get("outputs", []):
+            data = out.get("data", {})
+            assert "application/vnd.jupyter.widget-view+json" not in data, f"{path.name} cell {i}: a live widget view"
+            if "image/png" in data:
+                alt = cell["metadata"]["mystnb"]["image"]["alt"]
+                html_out = "".join(data.get("text/html", ""))
+                assert f'alt="{html.escape(alt, quote=True)}"' in html_out, \
+                    f"{path.name} cell {i}: run `python -m boolrl.book tidy` (figure without its <img alt>)"
 
 
 # ------------------------------------------------------------------------ run times

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import html
 import json
 import os
 import platform
@@ -198,7 +199,7 @@ def measure_runtimes(chapters: Sequence[str] | None = None, *, book_dir: str | o
         results[name] = {"seconds": round(seconds, 1), "kernel_cpu_seconds": cpu,
                          "load_before": None if load is None else round(load, 2)}
         if save:
-            nbformat.write(nb, paths[name])
+            nbformat.write(tidy_outputs(nb), paths[name])
     data = {
         "measured": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores",
@@ -213,6 +214,33 @@ def measure_runtimes(chapters: Sequence[str] | None = None, *, book_dir: str | o
         for name in names:
             _refresh_runtime_output(paths[name], data)
     return data
+
+
+def tidy_outputs(nb: Any) -> Any:
+    """Prepare an executed chapter for committing, in place; returns it.
+
+    * Live widget views are dropped (their model ids are random, and a notebook opened
+      without a kernel cannot show them); the still picture each widget prints stays.
+    * Each figure of a cell that carries alt text (``mystnb.image.alt``, which the HTML
+      build uses) also gets an HTML ``<img alt=…>`` of the same PNG: JupyterLab's image
+      renderer sets no alt text of its own, but prefers the HTML form. (A reader who reruns
+      a cell gets the plain PNG back, without alt text: JupyterLab's limit, not ours.)
+    """
+    nb.metadata.pop("widgets", None)
+    for cell in nb.cells:
+        if cell.cell_type != "code":
+            continue
+        cell.outputs = [o for o in cell.outputs if "application/vnd.jupyter.widget-view+json" not in o.get("data", {})]
+        alt = cell.metadata.get("mystnb", {}).get("image", {}).get("alt")
+        if not alt:
+            continue
+        for out in cell.outputs:
+            png = out.get("data", {}).get("image/png")
+            if png and "text/html" not in out["data"]:
+                src = "".join(png) if isinstance(png, list) else png
+                out["data"]["text/html"] = (f'<img alt="{html.escape(alt, quote=True)}" '
+                                            f'src="data:image/png;base64,{src.strip()}"/>')
+    return nb
 
 
 def _kernel_cpu_seconds(client, nb) -> float | None:
@@ -473,11 +501,20 @@ def update_teaching(book_dir: str | os.PathLike | None = None) -> Path:
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m boolrl.book", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("command", choices=["runtimes", "tables"])
+    p.add_argument("command", choices=["runtimes", "tables", "tidy"],
+                   help="runtimes: measure (and with --save rewrite) chapters; tables: regenerate teaching.md; "
+                        "tidy: drop live widget views and add alt text to committed figures")
     p.add_argument("chapters", nargs="*", help="chapter stems to measure (default: all)")
     p.add_argument("--book", default=None, help="the book folder (default: found from the working directory)")
     p.add_argument("--save", action="store_true", help="also write each executed notebook back to its file")
     args = p.parse_intermixed_args(argv)
+    if args.command == "tidy":
+        import nbformat
+
+        for path in chapter_paths(args.book):
+            nbformat.write(tidy_outputs(nbformat.read(path, as_version=4)), path)
+            print("tidied", path)
+        return 0
     if args.command == "runtimes":
         data = measure_runtimes(args.chapters or None, book_dir=args.book, save=args.save)
         for name, entry in data["chapters"].items():
