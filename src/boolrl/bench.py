@@ -16,7 +16,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .learning import Budget, _engine, goql, goql_reference, q_learning, q_learning_reference
+from .learning import Budget, choose_engine, goql, goql_reference, q_learning, q_learning_reference
 from .tasks import Task
 from .world import FourRooms
 
@@ -62,7 +62,7 @@ def bench_learning(*, seed: int = 0, runs: int = 25, samples: int = 5000, repeat
         "task": "".join("1" if b else "0" for b in task.bits), "seed": seed, "runs": runs,
         "samples_per_run": samples, "transitions": transitions, "fast_repeats": repeats,
         "clock": "CPU seconds of this process (time.process_time)",
-        "engine": _engine(engine),
+        "engine": choose_engine(engine),
     }
     env.model  # build the tabular model outside the timings
 

@@ -28,7 +28,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .evf import EVF
-from .learning import UntilClose, UntilGreedyOptimal, goql, maxq_init, q_learning, sample_next, successor_table
+from .learning import UntilClose, UntilGreedyOptimal, goql, maxq_init, q_learning
 from .logic import compose_products, library_evfs, products_text, solvable
 from .planning import evaluate, solve_evf, solve_q
 from .tasks import Task, base_tasks
@@ -633,7 +633,6 @@ def rollout_returns(env: FourRooms, task: Task, policy: np.ndarray, episodes: in
     when the policy chooses STAY on a goal or after ``env.max_steps`` steps.
     """
     model = env.model
-    succ, cum = successor_table(model)
     policy = np.asarray(policy)
     s = rng.integers(env.n_states, size=episodes)
     ret = np.zeros(episodes)
@@ -645,7 +644,7 @@ def rollout_returns(env: FourRooms, task: Task, policy: np.ndarray, episodes: in
         alive &= ~model.terminal[s, a]
         if not alive.any():
             break
-        s = np.where(alive, sample_next(succ, cum, s, a, rng.random(episodes)), s)
+        s = np.where(alive, model.sample_next(s, a, rng.random(episodes)), s)
     return ret
 
 

@@ -196,6 +196,48 @@ class TabularModel:
         r[self.goal_states[bits], STAY] = 1.0
         return r
 
+    def successors(self) -> tuple[np.ndarray, np.ndarray]:
+        """The successors of every ``(s, a)`` and their cumulative probabilities (computed once).
+
+        Returns
+        -------
+        succ : ndarray of int, shape (S, A, K)
+            ``succ[s, a, k]`` is the k-th state reachable from ``(s, a)`` (K = the largest
+            number of successors; padded with the last real successor). Read-only.
+        cum : ndarray of float, shape (S, A, K)
+            Cumulative probabilities; the last real entry and the padding are exactly 1.0.
+            The successor drawn with a uniform ``u`` is ``succ[s, a, #(cum[s, a] <= u)]``.
+        """
+        return self._successor_table
+
+    @cached_property
+    def _successor_table(self) -> tuple[np.ndarray, np.ndarray]:
+        positive = self.P > 0
+        S, A, _ = self.P.shape
+        K = int(positive.sum(axis=2).max())
+        succ = np.zeros((S, A, K), dtype=np.int64)
+        cum = np.ones((S, A, K))
+        for s in range(S):
+            for a in range(A):
+                nxt = np.flatnonzero(positive[s, a])
+                c = np.cumsum(self.P[s, a, nxt])
+                c[-1] = 1.0  # rounding must never leave u in [c[-1], 1) without a successor
+                succ[s, a, : nxt.size], succ[s, a, nxt.size:] = nxt, nxt[-1]
+                cum[s, a, : nxt.size] = c
+        for arr in (succ, cum):
+            arr.setflags(write=False)
+        return succ, cum
+
+    def sample_next(self, s: Any, a: Any, u: Any) -> np.ndarray:
+        """Successor states for arrays of states, actions and uniforms in [0, 1) (all one shape).
+
+        The inverse-CDF draw of :meth:`successors`: the same ``u`` always gives the same state.
+        """
+        succ, cum = self.successors()
+        s, a, u = np.asarray(s), np.asarray(a), np.asarray(u)
+        k = (cum[s, a] <= u[..., None]).sum(axis=-1)
+        return succ[s, a, k]
+
 
 class FourRooms(gym.Env):
     """Four Rooms with goals and slips, after Sutton, Precup & Singh (1999) and the paper §4.

@@ -1,0 +1,115 @@
+"""Checking and normalising the learners' arguments; every failure is a :class:`LearningError`."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..evf import EVF
+from ..tasks import Task, as_bits
+from ..world import FourRooms, TabularModel
+
+
+class LearningError(ValueError):
+    """A learner was given a bad parameter, stopping rule, task or initial table."""
+
+
+def positive_int(name: str, value: Any, *, allow_zero: bool = False) -> int:
+    low = 0 if allow_zero else 1
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        kind = "a non-negative" if allow_zero else "a positive"
+        raise LearningError(f"{name} must be {kind} integer, got {value!r}")
+    return int(value)
+
+
+def tolerance(value: Any) -> float:
+    try:
+        tol = float(value)
+    except (TypeError, ValueError):
+        raise LearningError(f"tol must be a number, got {value!r}") from None
+    if not (np.isfinite(tol) and tol >= 0):
+        raise LearningError(f"tol must be a finite number >= 0, got {value!r}")
+    return tol
+
+
+def probability(name: str, value: Any, *, open_low: bool) -> float:
+    if isinstance(value, bool):
+        raise LearningError(f"{name} must be a number, got {value!r}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise LearningError(f"{name} must be a number, got {value!r}") from None
+    ok = np.isfinite(x) and (x > 0 if open_low else x >= 0) and x <= 1
+    if not ok:
+        raise LearningError(f"{name} must be in {'(0, 1]' if open_low else '[0, 1]'}, got {value!r}")
+    return x
+
+
+def env_model(env: Any) -> TabularModel:
+    if not isinstance(env, FourRooms):
+        raise LearningError(f"expected a FourRooms world, got {type(env).__name__}")
+    return env.model
+
+
+def task_bits(env: FourRooms, task: Any, runs: int) -> np.ndarray:
+    """Tasks as a bool array (runs, G): one task for all runs, or one per run."""
+    G = env.n_goals
+    if task is None:
+        return np.tile(env.task.bits, (runs, 1))
+    if isinstance(task, Task):
+        return np.tile(task.bits, (runs, 1))
+    if isinstance(task, (list, tuple)) and any(isinstance(t, Task) for t in task):
+        rows = [as_bits(t, G) for t in task]
+    else:
+        arr = np.asarray(task)
+        if arr.ndim == 1:
+            return np.tile(as_bits(arr, G), (runs, 1))
+        if arr.ndim != 2:
+            raise LearningError(f"task must be one task vector (G,) or one per run (runs, G), got shape {arr.shape}")
+        rows = [as_bits(row, G) for row in arr]
+    if len(rows) != runs:
+        raise LearningError(f"task gives {len(rows)} tasks but runs={runs}")
+    return np.array(rows, dtype=bool)
+
+
+def init_tables(init: Any, shape: tuple[int, ...], runs: int, env: FourRooms, what: str) -> np.ndarray:
+    """Initial tables (runs, *shape) from None, one table, a stack, or a list of tables/EVFs.
+
+    ``shape`` is (S, G, A) for an extended table (an EVF gives its ``values``) or (S, A)
+    for a standard one (an EVF gives its ``q()``).
+    """
+    if init is None:
+        return np.zeros((runs, *shape))
+    items = list(init) if isinstance(init, (list, tuple)) else [init]
+    arrays = []
+    for item in items:
+        if isinstance(item, EVF):
+            if item.spec != env.spec_key:
+                raise LearningError(f"{what}: the EVF belongs to a different world (map, goals, slips or γ differ)")
+            item = item.values if len(shape) == 3 else item.q()
+        arrays.append(np.asarray(item, dtype=float))
+    if len(arrays) == 1 and arrays[0].shape == (runs, *shape):
+        out = arrays[0].copy()
+    elif len(arrays) == 1 and arrays[0].shape == shape:
+        out = np.broadcast_to(arrays[0], (runs, *shape)).copy()
+    elif len(arrays) == runs and all(a.shape == shape for a in arrays):
+        out = np.stack(arrays)
+    else:
+        got = [a.shape for a in arrays]
+        raise LearningError(f"{what} must have shape {shape} (or ({runs}, ...) per run), got {got[0] if len(got) == 1 else got}")
+    if not np.isfinite(out).all():
+        raise LearningError(f"{what} contains NaN or infinite values")
+    return out
+
+
+def known_goals(known: Any, runs: int, G: int) -> np.ndarray:
+    """Goals treated as already seen, as a bool array (runs, G)."""
+    if known is None:
+        return np.zeros((runs, G), dtype=bool)
+    if isinstance(known, Task):
+        known = known.bits
+    arr = np.asarray(known)
+    if arr.dtype != bool or arr.shape not in ((G,), (runs, G)):
+        raise LearningError(f"known_goals must be a bool array of shape ({G},) or ({runs}, {G}), got {arr.dtype} {arr.shape}")
+    return np.broadcast_to(arr, (runs, G)).copy()
