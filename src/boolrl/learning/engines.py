@@ -196,7 +196,7 @@ def loop_steps(world: World, learner: Learner, runs: Runs, randoms: Randoms, j0:
                 while k < K and world.cum_prob[ra, k] <= randoms.u_next[j, i]:
                     k += 1
                 r2 = world.successor[ra, k]
-            done = world.ends[ra]
+            done, factor = world.ends[ra], world.factor[ra]
             row = a * BS + r
             if masked and done:
                 known[b, world.goal_of_state[r - b * Sx]] = True
@@ -210,7 +210,7 @@ def loop_steps(world: World, learner: Learner, runs: Runs, randoms: Randoms, j0:
                     v = q[aa * BS + r2, g]
                     if v > m:
                         m = v
-                target = m * world.factor[ra]
+                target = m * factor
                 if decay or alpha != 1.0:
                     target = (1.0 - step) * q[row, g] + step * target
                 if (not masked) or known[b, g]:
