@@ -60,10 +60,12 @@ def drive(lay: Lockstep, learner: Learner, gens: list[np.random.Generator], *,
             if bar is not None and t:
                 bar.update(BLOCK)
         j1 = min(BLOCK, j + (due - t))
-        if schedule.budget_episodes is not None:  # an episode can be one step long
+        if schedule.budget_episodes is not None:
+            # a run with k episodes left needs k more steps at least (an episode may be one
+            # step long), so no run reaches its budget before the end of this span
             j1 = min(j1, j + int((schedule.budget_episodes - episodes[runs.run]).min()))
-        if learner.alpha_decay > 0 and int(learner.visits.max()) + (j1 - j) >= learner.step_sizes.size:
-            most = int(learner.visits.max())  # no visit count in this span can pass most + span
+        most = int(learner.visits.max())  # a visit count grows by at most 1 per step
+        if learner.alpha_decay > 0 and most + (j1 - j) >= learner.step_sizes.size:
             learner = learner._replace(step_sizes=step_sizes(learner.alpha, learner.alpha_decay, 2 * (most + BLOCK)))
         ev = Events.empty(runs.run.size * (j1 - j))
         count = steps(world, learner, runs, randoms, j, j1, t, ev)

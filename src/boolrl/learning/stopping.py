@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Union
 
 import numpy as np
@@ -173,10 +173,10 @@ class Checks:
     exact: np.ndarray | None
     optimal_v: np.ndarray | None
     compiled: bool = False
-    n_states: int = field(init=False)
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "n_states", self.env.n_states)
+    @property
+    def n_states(self) -> int:
+        return self.env.n_states
 
     @classmethod
     def build(cls, env: FourRooms, bits: np.ndarray, work: np.ndarray, schedule: Schedule, *, extended: bool,
