@@ -36,6 +36,6 @@ def test_help_and_bad_arguments(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["bench", "--runs", "0"])
     assert exc.value.code == 2
-    assert "positive integer" in capsys.readouterr().err
+    assert "whole number in 1.." in capsys.readouterr().err
     with pytest.raises(SystemExit):
         build_parser().parse_args([])  # a command is required

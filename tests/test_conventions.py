@@ -142,3 +142,12 @@ def test_with_slips_they_disagree_and_a_policy_loses_return_under_the_other():
     assert gap.lost_paper[far] > 0.1 and gap.lost_ssp[far] > 0.1
     assert (gap.lost_paper >= 0).all() and (gap.lost_ssp >= 0).all()
     # (a state where both agree can still lose: its walk may pass through a disagreeing one)
+
+
+def test_the_learners_refuse_the_authors_convention_instead_of_learning_the_wrong_values():
+    from boolrl import Budget, LearningError, goql, q_learning
+
+    env = _world("ssp")
+    for learner in (goql, q_learning):
+        with pytest.raises(LearningError, match="reward convention"):
+            learner(env, Task.full(40), stop=Budget(samples=10))

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .learning import goql, sample_next, successor_table
+from .learning import goql
 from .library import LibraryError, SkillLibrary
 from .lifelong import default_stop, run_lifelong, run_maxqinit, run_seed
 from .minimise import products_text
@@ -87,7 +87,6 @@ def rollout_returns(env: FourRooms, task: Task, policy: np.ndarray, episodes: in
     when the policy chooses STAY on a goal or after ``env.max_steps`` steps.
     """
     model = env.model
-    succ, cum = successor_table(model)
     policy = np.asarray(policy)
     s = rng.integers(env.n_states, size=episodes)
     ret = np.zeros(episodes)
@@ -99,7 +98,7 @@ def rollout_returns(env: FourRooms, task: Task, policy: np.ndarray, episodes: in
         alive &= ~model.terminal[s, a]
         if not alive.any():
             break
-        s = np.where(alive, sample_next(succ, cum, s, a, rng.random(episodes)), s)
+        s = np.where(alive, model.sample_next(s, a, rng.random(episodes)), s)
     return ret
 
 
