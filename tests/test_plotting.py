@@ -361,3 +361,22 @@ def test_figure1_arrows_readable_at_book_width(env, base):
     cell_px = panel_px / env.free.shape[1]
     assert cell_px / vm.arrows.scale >= 9  # scale_units="xy": an arrow is 1/scale cells long
     assert vm.arrows.width * panel_px >= 1.5  # width is a fraction of the axes width
+
+
+def test_scale_costs_plots_each_function_against_states_and_lists_failures(tmp_path):
+    rows = [{"what": "solve_q", "n": 20, "S": 400, "G": 40, "seconds": 0.05, "peak_mb": 120.0},
+            {"what": "solve_q", "n": 10, "S": 100, "G": 40, "seconds": 0.01, "peak_mb": 100.0},
+            {"what": "solve_evf", "n": 10, "S": 100, "G": 40, "seconds": 0.2, "peak_mb": 150.0},
+            {"what": "solve_evf", "n": 10, "S": 100, "G": 100, "seconds": 0.5, "peak_mb": 200.0},
+            {"what": "solve_evf", "n": 80, "S": 6400, "error": "MemoryError"}]
+    fig = P.scale_costs(rows)
+    assert list(fig.lines_data) == ["solve_q", "solve_evf, G = 40", "solve_evf, G = S"]
+    S, sec, mb = fig.lines_data["solve_q"]
+    np.testing.assert_allclose(S, [100, 400])  # sorted by S
+    np.testing.assert_allclose(sec, [0.01, 0.05])
+    np.testing.assert_allclose(fig.axes[1].lines[0].get_ydata(), [100.0, 120.0])
+    assert all(ax.get_xscale() == "log" and ax.get_yscale() == "log" for ax in fig.axes[:2])
+    assert "solve_evf at S = 6400: MemoryError" in fig._suptitle.get_text()
+    _save(tmp_path, "scale", fig)
+    with pytest.raises(P.PlottingError, match="no benchmark row"):
+        P.scale_costs([rows[-1]])

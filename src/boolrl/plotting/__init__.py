@@ -22,7 +22,8 @@ what was drawn rather than how it looks: a value map's ``grid`` holds the heat m
 
 from __future__ import annotations
 
-from .charts import cumulative_samples, figure2, figure3, returns_vs_slip, samples_per_task, slip_gap
+from .charts import (cumulative_samples, figure2, figure3, returns_vs_slip, samples_per_task, scale_costs,
+                     slip_gap)
 from .maps import ValueMap, arrow_field, draw_map, figure1, plot_value_map, value_colorbar, value_grid
 from .style import (PALETTE, SERIES_STYLES, VALUE_CMAP, NotebookFigure, PlottingError, SeriesStyle,
                     series_label, series_styles, to_png)
@@ -49,5 +50,6 @@ __all__ = [
     "figure3",
     "returns_vs_slip",
     "slip_gap",
+    "scale_costs",
     "to_png",
 ]

@@ -9,7 +9,7 @@ in the picture that it does not) and numbers tasks from 0, as the text does.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -20,7 +20,8 @@ from matplotlib.ticker import FuncFormatter, MaxNLocator
 from .style import (PALETTE, SERIES_STYLES, PlottingError, as_1d, legend_below, legend_beside, new_axes, new_figure,
                     series_label, series_styles)
 
-__all__ = ["figure2", "samples_per_task", "cumulative_samples", "figure3", "returns_vs_slip", "slip_gap"]
+__all__ = ["figure2", "samples_per_task", "cumulative_samples", "figure3", "returns_vs_slip", "slip_gap",
+           "scale_costs"]
 
 #: Written on an axis whose range is zoomed in, so a small difference is not read as a large one.
 NOT_FROM_ZERO = "axis does not start at 0"
@@ -261,3 +262,59 @@ def slip_gap(slips: Any, optimal: Any, composed: Any, *, ax: Axes | None = None)
     ax.set_ylim(0, top * 1.15 if top > 0 else 1e-3)
     ax.grid(alpha=0.3)
     return ax
+
+
+# ----------------------------------------------------------------------------- scale
+def _scale_series(row: Mapping[str, Any]) -> str:
+    """The line a benchmark row belongs to: its function, and for EVFs its number of goals."""
+    what = str(row["what"])
+    if what == "solve_q":
+        return what
+    return f"{what}, G = S" if row.get("G") == row["S"] else f"{what}, G = {row.get('G')}"
+
+
+def scale_costs(rows: Sequence[Mapping[str, Any]]) -> Figure:
+    """Time and peak memory against the number of states, one line per function (log–log).
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        ``benchmarks/bench_scale.py --json`` rows: ``{"what", "S", "G", "seconds", "peak_mb"}``;
+        rows with an ``"error"`` (a request that did not fit) are left out of the lines and
+        listed on the figure instead.
+
+    Returns
+    -------
+    Figure
+        ``fig.axes[0]`` seconds, ``fig.axes[1]`` peak MB against S; ``fig.lines_data`` maps
+        each line's name to its (S, seconds, peak_mb) arrays, sorted by S.
+    """
+    ok = [r for r in rows if "error" not in r]
+    if not ok:
+        raise PlottingError("no benchmark row without an error to plot")
+    names: list[str] = []
+    for r in ok:
+        if _scale_series(r) not in names:
+            names.append(_scale_series(r))
+    styles = series_styles(names)
+    fig = new_figure((8.4, 3.3))
+    t_ax, m_ax = fig.subplots(1, 2)
+    fig.lines_data = {}
+    for name in names:
+        pts = sorted((float(r["S"]), float(r["seconds"]), float(r["peak_mb"])) for r in ok if _scale_series(r) == name)
+        S, sec, mb = (np.array(c) for c in zip(*pts))
+        fig.lines_data[name] = (S, sec, mb)
+        st = styles[name]
+        for ax, y in ((t_ax, sec), (m_ax, mb)):
+            ax.plot(S, y, color=st.colour, linestyle=st.linestyle, marker=st.marker, markersize=4, label=name)
+    for ax, label in ((t_ax, "seconds"), (m_ax, "peak memory (MB)")):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("states S (open n × n maps)")
+        ax.set_ylabel(f"{label}, log scale")
+        ax.grid(alpha=0.3, which="both")
+    failed = [f"{r['what']} at S = {r['S']}: {r['error']}" for r in rows if "error" in r]
+    if failed:
+        fig.suptitle("did not fit: " + "; ".join(failed), fontsize=7)
+    legend_below(fig, t_ax)
+    return fig
