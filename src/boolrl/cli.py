@@ -29,7 +29,7 @@ def _add_common(p: argparse.ArgumentParser, *, seed: int = 0) -> None:
 #: (it uses 25 runs x 50 tasks, 1000 episodes), small enough that a typo such as
 #: ``--runs 1000000000`` is refused at once instead of failing after minutes.
 LIMITS = {"runs": 1000, "tasks": 2000, "episodes": 100_000, "samples": 10_000_000, "repeats": 100,
-          "zeroshot_tasks": 2000}
+          "zeroshot_tasks": 2000, "jobs": 64}
 
 
 def _count(name: str) -> Callable[[str], int]:
@@ -126,6 +126,11 @@ def _add_lifelong(sub: Any) -> None:
                    help="compose: Algorithm 1 (default); mask: Algorithm 1 with the goal-set view's coverage "
                         "test (beyond the paper); maxqinit: the baseline on the same tasks")
     p.add_argument("--slip", type=_probability, default=0.0, help="slip probability (default 0)")
+    p.add_argument("--solved-when", choices=("values", "policy"), default="values",
+                   help="when a learned task counts as solved: values = every value within 1e-3 of the exact "
+                        "planner (default; with slips: greedy policy as good as the planner's within 0.01), "
+                        "policy = the greedy policy picks an optimal action in every state (the paper states "
+                        "no rule; see boolrl.lifelong.default_stop)")
     p.add_argument("--few-shot", action="store_true",
                    help="start learning from the library's best composition instead of zeros (beyond the paper)")
     _add_out(p)
@@ -138,7 +143,8 @@ def _cmd_lifelong(args: argparse.Namespace) -> int:
     if args.out:
         check_out_dir(args.out)  # before any work
     result = lifelong_result(distribution=args.distribution, runs=args.runs, tasks=args.tasks, agent=args.agent,
-                             slip=args.slip, few_shot=args.few_shot, seed=args.seed, progress=_progress(args))
+                             slip=args.slip, few_shot=args.few_shot, seed=args.seed, solved_when=args.solved_when,
+                             progress=_progress(args))
     if args.out:
         with output_set(args.out) as out:
             write_lifelong_csv(out / "lifelong.csv", {f"{args.agent}-{args.distribution}": result})
@@ -209,7 +215,10 @@ def _add_reproduce(sub: Any) -> None:
         help="both of the paper's figures at its scale (CSV + PNG)",
         description=(
             "Figure 3 (samples per task over 25 lifetimes of 50 tasks, for D_best, D_sampled, D_worst and the "
-            "MaxQInit baseline) and Figure 2 (50 zero-shot tasks at slips 0, 0.1, 0.2, 0.3), written to --out."
+            "MaxQInit baseline on D_sampled's and on D_worst's tasks), once per device for 'solved' "
+            "(figure3_values.csv/.png, figure3_policy.csv/.png), and Figure 2 (50 zero-shot tasks at slips "
+            "0, 0.1, 0.2, 0.3; figure2.csv/.png), written to --out as one set. The series run in parallel "
+            "processes (--jobs); the results are those of a serial run, bit for bit."
         ),
     )
     _add_common(p)
@@ -218,6 +227,10 @@ def _add_reproduce(sub: Any) -> None:
     p.add_argument("--tasks", type=_count("tasks"), default=50, help=f"tasks per lifetime (default 50, at most {LIMITS['tasks']:,})")
     p.add_argument("--zeroshot-tasks", type=_count("zeroshot_tasks"), default=50, help="random tasks of Figure 2 (default 50)")
     p.add_argument("--episodes", type=_count("episodes"), default=1000, help=f"Monte Carlo episodes per task (default 1000, at most {LIMITS['episodes']:,})")
+    p.add_argument("--solved-when", choices=("values", "policy", "both"), default="both",
+                   help="the device(s) for 'solved' in Figure 3 (default both: one CSV and PNG each)")
+    p.add_argument("--jobs", type=_count("jobs"), default=None,
+                   help="processes to run the series in (default: one per core); results do not depend on it")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_reproduce)
 
@@ -226,8 +239,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .experiments import reproduce
 
     check_out_dir(args.out)  # before any work
+    devices = ("values", "policy") if args.solved_when == "both" else (args.solved_when,)
     summary = reproduce(args.out, runs=args.runs, tasks=args.tasks, zeroshot_tasks=args.zeroshot_tasks,
-                        episodes=args.episodes, seed=args.seed, progress=_progress(args))
+                        episodes=args.episodes, seed=args.seed, devices=devices, jobs=args.jobs,
+                        progress=_progress(args))
     if args.json:
         print(json.dumps(summary))
     else:

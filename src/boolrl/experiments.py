@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +25,7 @@ import numpy as np
 
 from .learning import goql
 from .library import LibraryError, SkillLibrary
-from .lifelong import default_stop, run_lifelong, run_maxqinit, run_seed
+from .lifelong import SOLVED_WHEN, default_stop, run_lifelong, run_maxqinit, run_seed
 from .minimise import products_text
 from .outputs import check_out_dir, output_set
 from .planning import evaluate, solve_evf, solve_q
@@ -48,24 +49,32 @@ FIGURE2_SLIPS = (0.0, 0.1, 0.2, 0.3)
 
 
 def lifelong_result(*, distribution: str = "sampled", runs: int = 25, tasks: int = 50, agent: str = "compose",
-                    slip: float = 0.0, few_shot: bool = False, seed: int = 0, progress: bool | None = None) -> dict:
+                    slip: float = 0.0, few_shot: bool = False, seed: int = 0, solved_when: str = "values",
+                    progress: bool | None = None) -> dict:
     """Run lifelong agents and return the JSON-ready result.
 
     Returns ``{"distribution", "agent", "slip_prob", "few_shot", "seed",
-    "runs": [{"learned", "samples", "expressions", "returns", "optimal"}, ...]}``.
+    "runs": [{"learned", "samples", "expressions", "returns", "optimal"}, ...]}``, plus
+    ``"solved_when"`` when it is not the default ``"values"`` (so default results read
+    exactly as before the option existed).
     """
     env = FourRooms(slip_prob=slip)
     if agent in ("compose", "mask"):
         out = run_lifelong(env, distribution, runs=runs, tasks=tasks, seed=seed, few_shot=few_shot,
-                           test="sop" if agent == "compose" else "coverage", progress=progress)
+                           test="sop" if agent == "compose" else "coverage", solved_when=solved_when,
+                           progress=progress)
     elif agent == "maxqinit":
         if few_shot:
             raise ValueError("--few-shot applies to the compose and mask agents only")
-        out = run_maxqinit(env, distribution, runs=runs, tasks=tasks, seed=seed, progress=progress)
+        out = run_maxqinit(env, distribution, runs=runs, tasks=tasks, seed=seed, solved_when=solved_when,
+                           progress=progress)
     else:
         raise ValueError(f"agent must be 'compose', 'mask' or 'maxqinit', got {agent!r}")
-    return {"distribution": distribution, "agent": agent, "slip_prob": env.slip_prob, "few_shot": few_shot,
-            "seed": seed, "runs": [r.to_json() for r in out]}
+    result = {"distribution": distribution, "agent": agent, "slip_prob": env.slip_prob, "few_shot": few_shot,
+              "seed": seed, "runs": [r.to_json() for r in out]}
+    if solved_when != "values":
+        result["solved_when"] = solved_when
+    return result
 
 
 def summarise_lifelong(result: dict) -> dict:
@@ -231,46 +240,94 @@ def write_zeroshot_csv(path: Path, results: list[dict]) -> None:
     _write_csv(path, ["slip_prob", "task", "expression", "optimal", "composed", "optimal_mc", "composed_mc"], rows)
 
 
+#: Figure 3's series: (label, distribution, agent). The paper's baseline meets D_sampled's
+#: tasks; on D_worst's it shows what the same single-goal tasks cost Q-learning with
+#: MaxQInit (a like-for-like comparison).
+FIGURE3_SERIES = (("D_best", "best", "compose"), ("D_sampled", "sampled", "compose"),
+                  ("D_worst", "worst", "compose"), ("MaxQInit", "sampled", "maxqinit"),
+                  ("MaxQInit on D_worst", "worst", "maxqinit"))
+
+
+def _reproduce_job(job: tuple) -> tuple[tuple, dict]:
+    """One independent piece of :func:`reproduce` (a process-pool task): it depends only on
+    its arguments, so a parallel run gives the serial run's results bit for bit."""
+    kind, *args = job
+    if kind == "figure3":
+        label, dist, agent, device, runs, tasks, seed = args
+        return job, lifelong_result(distribution=dist, runs=runs, tasks=tasks, agent=agent, seed=seed,
+                                    solved_when=device, progress=False)
+    slip, zeroshot_tasks, episodes, seed = args
+    return job, zeroshot_result(tasks=zeroshot_tasks, slip=slip, seed=seed, episodes=episodes, progress=False)
+
+
+def _run_jobs(jobs: list[tuple], n_procs: int, bar) -> dict[tuple, dict]:
+    if n_procs <= 1:
+        results = {}
+        for job in jobs:
+            results[job] = _reproduce_job(job)[1]
+            bar.update()
+        return results
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    # "spawn": fresh interpreters, no state shared with the parent (numba and BLAS threads
+    # do not survive a fork safely); one BLAS thread each, as the planners use anyway.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    results = {}
+    with ProcessPoolExecutor(max_workers=n_procs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        for done in as_completed([pool.submit(_reproduce_job, job) for job in jobs]):
+            job, result = done.result()
+            results[job] = result
+            bar.update()
+    return results
+
+
 def reproduce(out: str | Path, *, runs: int = 25, tasks: int = 50, zeroshot_tasks: int = 50,
-              episodes: int = 1000, seed: int = 0, progress: bool | None = None) -> dict:
+              episodes: int = 1000, seed: int = 0, devices: tuple[str, ...] = SOLVED_WHEN,
+              jobs: int | None = None, progress: bool | None = None) -> dict:
     """Both of the paper's experiments at its scale; writes CSV and PNG files into ``out``.
 
-    Files: ``figure2.csv``, ``figure2.png`` (one panel per slip probability),
-    ``figure3.csv``, ``figure3.png`` (samples per task, and cumulative samples).
+    Figure 3 is computed once per device for "solved" (``devices``, see
+    :func:`boolrl.lifelong.default_stop`). Files: ``figure2.csv``, ``figure2.png`` (one
+    panel per slip probability) and, per device, ``figure3_<device>.csv`` and
+    ``figure3_<device>.png`` (samples per task, and cumulative samples).
 
-    Returns a summary: per series the tasks learned and total samples (mean ± std over
-    runs), per slip the largest and mean composed-vs-optimal gap, and the wall time.
+    The series are independent, so they run in ``jobs`` processes (default: one per
+    core); the results are the same as a serial run's (``jobs=1``), bit for bit.
+
+    Returns a summary: per device and series the tasks learned and total samples (mean ±
+    std over runs) and whether D_worst cost fewer samples than MaxQInit on the same tasks;
+    per slip the largest and mean composed-vs-optimal gap; the wall time.
     """
     from tqdm.auto import tqdm
 
     from . import plotting
 
     out = check_out_dir(out)  # before any work: a file, an unwritable or a foreign folder is refused
+    for device in devices:
+        if device not in SOLVED_WHEN:
+            raise ValueError(f"devices must be among {', '.join(SOLVED_WHEN)}, got {device!r}")
+    n_procs = (os.cpu_count() or 1) if jobs is None else jobs
+    if isinstance(n_procs, bool) or not isinstance(n_procs, int) or not 1 <= n_procs <= 64:
+        raise ValueError(f"jobs must be a whole number in 1..64, got {jobs!r}")
     start = time.perf_counter()
-    # The paper's baseline meets D_sampled's tasks; on D_worst's it shows what the same
-    # single-goal tasks cost Q-learning with MaxQInit (a like-for-like comparison).
-    stages = [("D_best", "best", "compose"), ("D_sampled", "sampled", "compose"),
-              ("D_worst", "worst", "compose"), ("MaxQInit", "sampled", "maxqinit"),
-              ("MaxQInit on D_worst", "worst", "maxqinit")]
-    bar = tqdm(total=len(stages) + len(FIGURE2_SLIPS), desc="reproduce", unit="stage", disable=progress is False)
-    series: dict[str, dict] = {}
-    for label, dist, agent in stages:
-        bar.set_postfix_str(label)
-        series[label] = lifelong_result(distribution=dist, runs=runs, tasks=tasks, agent=agent, seed=seed,
-                                        progress=False)
-        bar.update()
-    zs = []
-    for slip in FIGURE2_SLIPS:
-        bar.set_postfix_str(f"zero-shot, slip {slip}")
-        zs.append(zeroshot_result(tasks=zeroshot_tasks, slip=slip, seed=seed, episodes=episodes, progress=False))
-        bar.update()
+    fig3_jobs = [("figure3", label, dist, agent, device, runs, tasks, seed)
+                 for device in devices for label, dist, agent in FIGURE3_SERIES]
+    fig2_jobs = [("figure2", slip, zeroshot_tasks, episodes, seed) for slip in FIGURE2_SLIPS]
+    # the longest series (D_worst's forty learned tasks) first, so the processes finish together
+    order = sorted(fig3_jobs, key=lambda j: j[2] != "worst") + fig2_jobs
+    bar = tqdm(total=len(order), desc="reproduce", unit="series", disable=progress is False)
+    results = _run_jobs(order, n_procs, bar)
     bar.close()
+    series = {device: {job[1]: results[job] for job in fig3_jobs if job[4] == device} for device in devices}
+    zs = [results[job] for job in fig2_jobs]
 
-    with output_set(out) as tmp:  # all four files appear together, or none do
-        write_lifelong_csv(tmp / "figure3.csv", series)
+    with output_set(out) as tmp:  # every file appears together, or none does
+        for device, by_label in series.items():
+            write_lifelong_csv(tmp / f"figure3_{device}.csv", by_label)
+            samples = {k: np.array([r["samples"] for r in v["runs"]]) for k, v in by_label.items()}
+            (tmp / f"figure3_{device}.png").write_bytes(plotting.to_png(plotting.figure3(samples), dpi=120))
         write_zeroshot_csv(tmp / "figure2.csv", zs)
-        samples = {k: np.array([r["samples"] for r in v["runs"]]) for k, v in series.items()}
-        (tmp / "figure3.png").write_bytes(plotting.to_png(plotting.figure3(samples), dpi=120))
         (tmp / "figure2.png").write_bytes(plotting.to_png(_figure2_panels(zs), dpi=120))
 
     gaps = {}
@@ -278,11 +335,19 @@ def reproduce(out: str | Path, *, runs: int = 25, tasks: int = 50, zeroshot_task
         opt = np.array([r["optimal"] for r in res["tasks"]])
         comp = np.array([r["composed"] for r in res["tasks"]])
         gaps[str(res["slip_prob"])] = {"max_gap": float((opt - comp).max()), "mean_gap": float((opt - comp).mean())}
+    figure3 = {}
+    for device, by_label in series.items():
+        summary = {k: summarise_lifelong(v) for k, v in by_label.items()}
+        if "D_worst" in summary and "MaxQInit on D_worst" in summary:
+            summary["D_worst_beats_MaxQInit"] = bool(
+                summary["D_worst"]["samples_mean"] < summary["MaxQInit on D_worst"]["samples_mean"])
+        figure3[device] = summary
     return {
         "out": str(out),
         "runs": runs,
         "tasks": tasks,
-        "figure3": {k: summarise_lifelong(v) for k, v in series.items()},
+        "jobs": n_procs,
+        "figure3": figure3,
         "figure2": gaps,
         "seconds": round(time.perf_counter() - start, 1),
     }

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .evf import EVF
-from .learning import UntilClose, UntilGreedyOptimal, goql, maxq_init, q_learning
+from .learning import UntilClose, UntilGreedyOptimal, UntilPolicyOptimal, goql, maxq_init, q_learning
 from .library import LibraryError, SkillLibrary, skill_name, solvable
 from .minimise import products_text
 from .planning import evaluate, solve_q
@@ -167,20 +167,40 @@ class LifelongRun:
         }
 
 
-def default_stop(env: FourRooms) -> tuple:
+#: The devices that decide when a learned task counts as solved (``solved_when``).
+SOLVED_WHEN = ("values", "policy")
+
+
+def default_stop(env: FourRooms, solved_when: str = "values") -> tuple:
     """The stopping rule used to count samples-to-solve, and the matching step-size decay.
 
-    Deterministic world: :class:`UntilClose` with ``tol = 1e-3`` checked every 100 samples
-    (with α = 1 the learned table is then exactly the planner's: in this world table
-    entries are powers of γ and the nearest distinct ones differ by far more than 1e-3).
-    With slips a sampled table never gets within 1e-3 in reasonable time, so a task counts
-    as solved once its greedy policy does as well as the exact ``Q̄*``'s greedy policy from
-    every start (within 0.01; ``UntilGreedyOptimal(reference="planner")`` — with slips no
-    greedy-over-goals policy reaches ``V*``), with a decaying step size ``α_n = n^(-0.5)``.
-    (Measured on the base tasks at slip 0.1: about 15–20 thousand samples with ε = 1; a
-    tolerance of 1e-3 is rarely met within a million samples, because sampling noise keeps
-    near-tied actions flipping.)
+    The paper states no rule for "solved"; these are ours, and Figure 3 depends on them.
+
+    ``solved_when="values"`` (the default). Deterministic world: :class:`UntilClose` with
+    ``tol = 1e-3`` checked every 100 samples (with α = 1 the learned table is then exactly
+    the planner's: in this world table entries are powers of γ and the nearest distinct
+    ones differ by far more than 1e-3). With slips a sampled table never gets within 1e-3
+    in reasonable time, so a task counts as solved once its greedy policy does as well as
+    the exact ``Q̄*``'s greedy policy from every start (within 0.01;
+    ``UntilGreedyOptimal(reference="planner")`` — with slips no greedy-over-goals policy
+    reaches ``V*``), with a decaying step size ``α_n = n^(-0.5)``. (Measured on the base
+    tasks at slip 0.1: about 15–20 thousand samples with ε = 1; a tolerance of 1e-3 is
+    rarely met within a million samples, because sampling noise keeps near-tied actions
+    flipping.)
+
+    ``solved_when="policy"``: in a deterministic world, :class:`UntilPolicyOptimal` — the
+    greedy policy picks an optimal action in every state (checked against the planner's
+    table, no evaluation needed), every 100 samples. A policy can be optimal long before
+    every value has converged, so this counts fewer samples; but the values of goals the
+    policy does not need may still be far off, and the skill may compose less well later.
+    With slips the two devices coincide: the "values" device is then already the policy's
+    exact return within 0.01 (an exact match of greedy actions never happens there:
+    sampling noise keeps near-tied actions, 1e-4 apart, flipping).
     """
+    if solved_when not in SOLVED_WHEN:
+        raise LibraryError(f"solved_when must be one of {', '.join(SOLVED_WHEN)}, got {solved_when!r}")
+    if solved_when == "policy" and env.slip_prob == 0:
+        return UntilPolicyOptimal(every=100, max_samples=1_000_000), 0.0
     if env.slip_prob == 0:
         return UntilClose(tol=1e-3, every=100, max_samples=1_000_000), 0.0
     return UntilGreedyOptimal(every=500, tol=1e-2, max_samples=1_000_000, reference="planner"), 0.5
@@ -304,11 +324,12 @@ def _optimal_return(env: FourRooms, task: Task, cache: dict) -> float:
     return cache[key]
 
 
-def _lifetimes(env: FourRooms, distribution: str, runs: int, tasks: int, seed: int, stop, alpha_decay):
+def _lifetimes(env: FourRooms, distribution: str, runs: int, tasks: int, seed: int, stop, alpha_decay,
+               solved_when: str = "values"):
     """Checked arguments, the stopping rule and step-size decay, and each run's tasks."""
     if runs < 1 or tasks < 0:
         raise LibraryError(f"runs must be ≥ 1 and tasks ≥ 0, got runs={runs}, tasks={tasks}")
-    d_stop, d_decay = default_stop(env)
+    d_stop, d_decay = default_stop(env, solved_when)
     stop = d_stop if stop is None else stop
     alpha_decay = d_decay if alpha_decay is None else alpha_decay
     task_lists = [make_distribution(distribution, env.n_goals, run_seed(seed, r, 0)).take(tasks) for r in range(runs)]
@@ -327,6 +348,7 @@ def run_lifelong(
     epsilon: float = 0.5,
     stop=None,
     alpha_decay: float | None = None,
+    solved_when: str = "values",
     progress: bool | None = None,
 ) -> list[LifelongRun]:
     """Algorithm 1 of the paper, ``runs`` independent lifetimes of ``tasks`` tasks each.
@@ -354,9 +376,13 @@ def run_lifelong(
     epsilon : float
         GOQL's exploration rate.
     stop, alpha_decay :
-        Stopping rule and step-size decay; default :func:`default_stop`.
+        Stopping rule and step-size decay; default :func:`default_stop` for ``solved_when``.
+    solved_when : {"values", "policy"}
+        The device that says when a learned task is solved (when ``stop`` is not given):
+        every value within 1e-3 of the planner (our default), or the greedy policy optimal
+        in every state. See :func:`default_stop`.
     """
-    stop, alpha_decay, task_lists = _lifetimes(env, distribution, runs, tasks, seed, stop, alpha_decay)
+    stop, alpha_decay, task_lists = _lifetimes(env, distribution, runs, tasks, seed, stop, alpha_decay, solved_when)
     plans = [plan_lifelong(tl, test=test) for tl in task_lists]
     libraries = [SkillLibrary(env) for _ in range(runs)]
     samples = [[0] * tasks for _ in range(runs)]
@@ -433,6 +459,7 @@ def run_maxqinit(
     epsilon: float = 0.5,
     stop=None,
     alpha_decay: float | None = None,
+    solved_when: str = "values",
     progress: bool | None = None,
 ) -> list[LifelongRun]:
     """The paper's baseline: Q-learning with MaxQInit (Abel et al. 2018) on the same tasks.
@@ -440,9 +467,9 @@ def run_maxqinit(
     Every task is learned with Q-learning, starting from the element-wise max of the
     Q-tables learned for the earlier tasks of the lifetime (zeros for the first). Same
     distribution, seeds and stopping rule as :func:`run_lifelong` (the rule compares with
-    the exact ``Q*`` instead of ``Q̄*``).
+    the exact ``Q*`` instead of ``Q̄*``; ``solved_when`` chooses the same device).
     """
-    stop, alpha_decay, task_lists = _lifetimes(env, distribution, runs, tasks, seed, stop, alpha_decay)
+    stop, alpha_decay, task_lists = _lifetimes(env, distribution, runs, tasks, seed, stop, alpha_decay, solved_when)
     qs: list[list[np.ndarray]] = [[] for _ in range(runs)]
     samples = [[0] * tasks for _ in range(runs)]
     for t in range(tasks):

@@ -30,7 +30,7 @@ The package, one job per module (each imports only those above it):
 =============  ==========================================================================
 ``inputs``     argument checks and :class:`LearningError`
 ``randoms``    one generator per run (:func:`run_seeds`), blocks of uniforms
-``stopping``   :class:`UntilClose`, :class:`Budget`, :class:`UntilGreedyOptimal`, when each
+``stopping``   :class:`UntilClose`, :class:`Budget`, :class:`UntilGreedyOptimal`, :class:`UntilPolicyOptimal`, when each
                is due, and the checks against the exact planner
 ``layout``     the lockstep layout: every run's table and the model as arrays over rows
 ``engines``    the numpy engine and its numba twin, one signature, identical tables
@@ -48,7 +48,7 @@ from .learners import goql, maxq_init, q_learning
 from .randoms import run_seeds
 from .reference import goql_reference, q_learning_reference
 from .results import GOQLResult, QResult
-from .stopping import Budget, StopRule, UntilClose, UntilGreedyOptimal
+from .stopping import Budget, StopRule, UntilClose, UntilGreedyOptimal, UntilPolicyOptimal
 
 __all__ = [
     "goql",
@@ -59,6 +59,7 @@ __all__ = [
     "UntilClose",
     "Budget",
     "UntilGreedyOptimal",
+    "UntilPolicyOptimal",
     "GOQLResult",
     "QResult",
     "LearningError",

@@ -67,6 +67,30 @@ class UntilGreedyOptimal:
 
 
 @dataclass(frozen=True)
+class UntilPolicyOptimal:
+    """Stop once the greedy policy picks an optimal action in every state (checked exactly).
+
+    Every ``every`` samples the greedy action of each state (``argmax_a max_g Q̄(s, g, a)``
+    for GOQL, ``argmax_a Q(s, a)`` for Q-learning; ties to the lowest action) is looked up
+    in the exact planner's table: the run stops when, in every state, that action is within
+    ``tol`` of the best there. A policy is optimal from every start state exactly when it
+    picks such an action everywhere (Bellman), so no policy evaluation — no linear solve —
+    is needed: a check costs one pass over the table. The planner's table is ``Q*`` for
+    Q-learning and ``max_g Q̄*(s, g, a)`` for GOQL, which is ``Q*`` in a deterministic world
+    and, with slips, the greedy-over-goals policy GOQL can at best reach. Unlike
+    :class:`UntilClose` it says nothing about the values of goals the policy never needs,
+    so a skill learned under it may compose less well. Gives up after ``max_samples``.
+    """
+
+    every: int = 100
+    tol: float = 1e-9
+    max_samples: int = 1_000_000
+
+    def __post_init__(self) -> None:
+        _check_periodic_rule(self)
+
+
+@dataclass(frozen=True)
 class Budget:
     """Stop after a fixed number of samples (transitions) or completed episodes, whichever first."""
 
@@ -82,19 +106,21 @@ class Budget:
             object.__setattr__(self, "episodes", positive_int("Budget episodes", self.episodes, allow_zero=True))
 
 
-StopRule = Union[UntilClose, UntilGreedyOptimal, Budget]
+StopRule = Union[UntilClose, UntilGreedyOptimal, UntilPolicyOptimal, Budget]
+_RULES = (UntilClose, UntilGreedyOptimal, UntilPolicyOptimal, Budget)
 
 
 def as_rules(stop: Any) -> tuple[StopRule, ...]:
     """One rule or a sequence of rules as a tuple; ``None`` means ``UntilClose()``."""
     if stop is None:
         return (UntilClose(),)
-    rules = (stop,) if isinstance(stop, (UntilClose, UntilGreedyOptimal, Budget)) else tuple(stop)
+    rules = (stop,) if isinstance(stop, _RULES) else tuple(stop)
     if not rules:
         raise LearningError("stop needs at least one rule")
     for r in rules:
-        if not isinstance(r, (UntilClose, UntilGreedyOptimal, Budget)):
-            raise LearningError(f"stop rules must be UntilClose, UntilGreedyOptimal or Budget, got {r!r}")
+        if not isinstance(r, _RULES):
+            raise LearningError(f"stop rules must be UntilClose, UntilGreedyOptimal, UntilPolicyOptimal or Budget, "
+                                f"got {r!r}")
     return rules
 
 
@@ -108,7 +134,7 @@ class Schedule:
 
     budget_samples: int | None
     budget_episodes: int | None
-    checks: tuple[UntilClose | UntilGreedyOptimal, ...]
+    checks: tuple[UntilClose | UntilGreedyOptimal | UntilPolicyOptimal, ...]
     max_samples: int | None
     record_every: int | None
 
@@ -173,6 +199,7 @@ class Checks:
     exact: np.ndarray | None
     optimal_v: np.ndarray | None
     compiled: bool = False
+    best_actions: np.ndarray | None = None  # (A, B, S) bool: the planner's optimal actions (UntilPolicyOptimal)
 
     @property
     def n_states(self) -> int:
@@ -181,11 +208,17 @@ class Checks:
     @classmethod
     def build(cls, env: FourRooms, bits: np.ndarray, work: np.ndarray, schedule: Schedule, *, extended: bool,
               compiled: bool) -> Checks:
-        need_exact = schedule.record_every is not None or any(isinstance(r, UntilClose) for r in schedule.checks)
+        policy_rule = next((r for r in schedule.checks if isinstance(r, UntilPolicyOptimal)), None)
+        need_exact = schedule.record_every is not None or policy_rule is not None or \
+            any(isinstance(r, UntilClose) for r in schedule.checks)
         greedy = next((r for r in schedule.checks if isinstance(r, UntilGreedyOptimal)), None)
         exact = _exact_tables(env, bits, extended) if need_exact else None
         optimal_v = None if greedy is None else _reference_values(env, bits, extended and greedy.reference == "planner")
-        return cls(env, bits, work, exact, optimal_v, compiled)
+        best = None
+        if policy_rule is not None:
+            ref = exact.max(axis=3)  # (A, B, S): max over goals (GOQL) or the one column (Q-learning)
+            best = ref >= ref.max(axis=0, keepdims=True) - policy_rule.tol
+        return cls(env, bits, work, exact, optimal_v, compiled, best)
 
     def errors(self, runs: np.ndarray) -> np.ndarray:
         """``max |learned − exact|`` of each of ``runs``, shape (n,)."""
@@ -199,6 +232,12 @@ class Checks:
         out = np.zeros(runs.size, dtype=bool)
         compiled(_within_kernel)(self.work, self.exact, runs, self.n_states, tol, out)
         return out
+
+    def policy_optimal(self, runs: np.ndarray) -> np.ndarray:
+        """Whether each run's greedy action is one of the planner's optimal actions in every state, (n,)."""
+        S = self.n_states
+        greedy = self.work[:, runs, :S].max(axis=3).argmax(axis=0)  # (n, S): ties to the lowest action
+        return self.best_actions[greedy, runs[:, None], np.arange(S)[None, :]].all(axis=1)
 
     def greedy_optimal(self, run: int, tol: float) -> bool:
         """Whether the greedy policy of ``run`` returns within ``tol`` of its reference everywhere."""
@@ -276,6 +315,8 @@ class Referee:
             if t and t % rule.every == 0:
                 if isinstance(rule, UntilClose):
                     hit = checks.within(act, rule.tol)
+                elif isinstance(rule, UntilPolicyOptimal):
+                    hit = checks.policy_optimal(act)
                 else:
                     hit = np.array([not stop_now[i] and checks.greedy_optimal(int(b), rule.tol) for i, b in enumerate(act)])
                 mark(hit, type(rule).__name__, conv=True)
