@@ -39,6 +39,7 @@ __all__ = [
     "ZeroShotResult",
     "ZeroShotTask",
     "rollout_returns",
+    "read_lifelong_csv",
     "reproduce",
     "summarise_lifelong",
     "FIGURE2_SLIPS",
@@ -231,6 +232,41 @@ def write_lifelong_csv(path: Path, series: dict[str, dict]) -> None:
             for t, (learned, samples) in enumerate(zip(run["learned"], run["samples"])):
                 rows.append([name, r, t, int(learned), samples])
     _write_csv(path, ["series", "run", "task", "learned", "samples"], rows)
+
+
+def read_lifelong_csv(path: str | os.PathLike) -> dict[str, dict[str, np.ndarray]]:
+    """Read back what :func:`write_lifelong_csv` wrote (e.g. ``figure3_values.csv``).
+
+    Returns
+    -------
+    dict
+        ``{series: {"samples": int array (runs, tasks), "learned": bool array (runs, tasks)}}``,
+        series in the file's order.
+
+    Raises
+    ------
+    LibraryError
+        A header other than ``series,run,task,learned,samples``, or a series whose
+        (run, task) rows do not fill a table.
+    """
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader, None)
+        if header != ["series", "run", "task", "learned", "samples"]:
+            raise LibraryError(f"{path}: not a lifelong CSV (header {header})")
+        rows: dict[str, list[tuple[int, int, int, int]]] = {}
+        for name, run, task, learned, samples in reader:
+            rows.setdefault(name, []).append((int(run), int(task), int(learned), int(samples)))
+    out = {}
+    for name, cells in rows.items():
+        runs, tasks = 1 + max(c[0] for c in cells), 1 + max(c[1] for c in cells)
+        if len({c[:2] for c in cells}) != len(cells) or len(cells) != runs * tasks:
+            raise LibraryError(f"{path}: series {name!r} does not have one row per (run, task)")
+        samples, learned = np.zeros((runs, tasks), dtype=np.int64), np.zeros((runs, tasks), dtype=bool)
+        for r, t, l, n in cells:
+            samples[r, t], learned[r, t] = n, bool(l)
+        out[name] = {"samples": samples, "learned": learned}
+    return out
 
 
 def write_zeroshot_csv(path: Path, results: list[dict]) -> None:
