@@ -16,6 +16,8 @@ execute:
   allow_errors: false
 
 parse:
+  # "##" and "###" headings get anchors (slugs such as #67-what-counts-as-solved-...): the ledger links to them.
+  myst_heading_anchors: 3
   myst_enable_extensions:
     - dollarmath
     - amsmath

@@ -15,6 +15,7 @@ parts:
       - file: book/07_beyond_the_paper
   - caption: Reference
     chapters:
+      - file: book/ledger
       - file: book/notation
       - file: book/teaching
       - file: book/bibliography

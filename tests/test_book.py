@@ -29,6 +29,7 @@ CHAPTER_ORDER = [
     "book/05_sum_of_products",
     "book/06_lifelong_transfer",
     "book/07_beyond_the_paper",
+    "book/ledger",
     "book/notation",
     "book/teaching",
     "book/bibliography",

@@ -24,7 +24,8 @@ from boolrl import exercises as ex
 ROOT = Path(__file__).resolve().parents[1]
 BOOK = ROOT / "book"
 CHAPTERS = sorted(p for p in BOOK.glob("*.ipynb") if re.match(r"\d\d_", p.name))
-NOTEBOOKS = [BOOK / "index.ipynb", *CHAPTERS]
+PAGES = [BOOK / f"{page}.ipynb" for page in book.PAGES if (BOOK / f"{page}.ipynb").exists()]  # e.g. the ledger
+NOTEBOOKS = [BOOK / "index.ipynb", *CHAPTERS, *PAGES]
 ROLES = ("answer", "check", "solution")
 
 
@@ -323,7 +324,7 @@ def test_committed_outputs_are_tidy(path):
 
 
 # ------------------------------------------------------------------------ run times
-@pytest.mark.parametrize("path", CHAPTERS, ids=_ids(CHAPTERS))
+@pytest.mark.parametrize("path", CHAPTERS + PAGES, ids=_ids(CHAPTERS + PAGES))
 def test_chapter_header_prints_its_measured_run_time(path):
     cells = _nb(path)["cells"]
     call = f'say_runtime("{path.stem}")'

@@ -63,6 +63,8 @@ EXERCISE_MARKERS = ("<!-- exercise-table:start (python -m boolrl.book tables) --
 THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 _CHAPTER = re.compile(r"^\d\d_\w+$")
+#: Notebook pages that are not chapters but run code and print their run time like one.
+PAGES = ("ledger",)
 _EXERCISE_HEADING = re.compile(r"^#{2,4} Exercise (\d+\.\d+)\s*$", re.M)
 _CHECK_CALL = re.compile(r"\bex\.(check_\w+)\(")
 
@@ -173,6 +175,7 @@ def measure_runtimes(chapters: Sequence[str] | None = None, *, book_dir: str | o
 
     book = _book_dir(book_dir)
     paths = {p.stem: p for p in chapter_paths(book)}
+    paths.update({p.stem: p for p in sorted(book.glob("*.ipynb")) if p.stem in PAGES})  # notebook pages, e.g. the ledger
     names = list(paths) if chapters is None else list(chapters)
     unknown = [n for n in names if n not in paths]
     if unknown:
