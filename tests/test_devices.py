@@ -87,3 +87,21 @@ def test_reproduce_in_parallel_gives_the_serial_results_bit_for_bit(tmp_path):
     assert serial["figure3"] == parallel["figure3"] and set(serial["figure3"]) == {"values", "policy"}
     for device in ("values", "policy"):
         assert isinstance(serial["figure3"][device]["D_worst_beats_MaxQInit"], bool)
+
+
+def test_the_books_committed_figure3_data_is_what_the_code_computes():
+    """book/_data/reproduce holds the full 25 x 50 run; runs 0 and 1 must come out the same
+    today (each run has its own random stream, so a 2-run batch reproduces them)."""
+    import csv
+    from pathlib import Path
+
+    from boolrl.experiments import lifelong_result
+
+    data = Path(__file__).resolve().parents[1] / "book" / "_data" / "reproduce"
+    for device in ("values", "policy"):
+        rows = list(csv.DictReader(open(data / f"figure3_{device}.csv")))
+        for label, dist, agent in (("D_best", "best", "compose"), ("MaxQInit", "sampled", "maxqinit")):
+            fresh = lifelong_result(distribution=dist, agent=agent, runs=2, tasks=50, solved_when=device)
+            for r, run in enumerate(fresh["runs"]):
+                stored = [int(x["samples"]) for x in rows if x["series"] == label and int(x["run"]) == r]
+                assert stored == run["samples"], f"{device} {label} run {r}: rerun python -m boolrl reproduce"
