@@ -6,12 +6,15 @@
     python benchmarks/bench_scale.py --src OLD/src   # measure another checkout of boolrl
 
 Each case runs in a fresh Python process, so its peak resident memory (``ru_maxrss``) is
-its own; a case is also given an address-space cap (``--cap-gb``, default 8) so a request
+its own, and ``tracemalloc`` gives the peak of the call's own allocations ("alloc": numpy
+arrays are traced; the interpreter, numba and imported modules are not); a case is also
+given an address-space cap (``--cap-gb``, default 8) so a request
 that cannot fit ends as "MemoryError" in the table instead of swapping the machine.
 Worlds are open n × n maps (a wall around them); "G" is the number of goals: 40 cells
 spread over the map, or every cell. ``goql`` learns 20,000 samples of one random task
-(its memory is what matters here; its speed is measured by ``bench_learning.py``), and
-the table gives its peak memory as a multiple of its (S, G, A) table.
+(its memory is what matters here; its speed is measured by ``bench_learning.py``).
+"alloc/table" is the call's peak allocation as a multiple of its result table: (S, A) for
+``solve_q``, (S, G, A) for ``solve_evf`` and ``goql``.
 """
 
 from __future__ import annotations
@@ -42,7 +45,11 @@ try:
     env = boolrl.FourRooms(layout=layout, goals=chosen, slip_prob=float(sys.argv[4]))
     out["G"] = env.n_goals
     task = boolrl.Task(np.random.default_rng(0).random(env.n_goals) < 0.5)
+    if what == "goql":  # compile first (numba's compiler memory is not the learner's)
+        boolrl.goql(boolrl.FourRooms(), boolrl.Task.full(40), seed=0, stop=boolrl.Budget(samples=200))
+    import tracemalloc
     base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    tracemalloc.start()
     t0 = time.perf_counter()
     if what == "solve_q":
         boolrl.solve_q(env, task)
@@ -54,10 +61,13 @@ try:
         boolrl.goql(env, task, seed=0, stop=boolrl.Budget(samples=20_000))
         table = env.n_states * env.n_goals * env.model.n_actions * 8
     out["seconds"] = round(time.perf_counter() - t0, 2)
+    traced = tracemalloc.get_traced_memory()[1]  # numpy's arrays are traced: the call's own allocations
+    tracemalloc.stop()
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     out["peak_mb"] = round(peak / 2**20, 1)
     out["table_mb"] = round(table / 2**20, 2)
-    out["extra_over_table"] = round((peak - base) / table, 2)
+    out["traced_mb"] = round(traced / 2**20, 1)
+    out["traced_over_table"] = round(traced / table, 2)
 except MemoryError:
     out["error"] = "MemoryError"
 except Exception as exc:  # a boolrl refusal (PlanningError ...) is a result too
@@ -93,7 +103,8 @@ def main() -> None:
     ap.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
     args = ap.parse_args()
     rows = []
-    print(f"{'what':<10} {'n×n':>8} {'S':>6} {'G':>6} {'seconds':>8} {'peak MB':>8} {'table MB':>9} {'extra/table':>11}")
+    print(f"{'what':<10} {'n×n':>8} {'S':>6} {'G':>6} {'seconds':>8} {'peak MB':>8} {'table MB':>9} "
+          f"{'alloc MB':>9} {'alloc/table':>11}")
     for what, n, goals in QUICK if args.quick else FULL:
         r = run_case(what, n, goals, slip=args.slip, cap_gb=args.cap_gb, src=args.src)
         rows.append(r)
@@ -101,7 +112,7 @@ def main() -> None:
             print(f"{what:<10} {f'{n}×{n}':>8} {r['S']:>6} {goals:>6}  {r['error']}")
         else:
             print(f"{what:<10} {f'{n}×{n}':>8} {r['S']:>6} {r['G']:>6} {r['seconds']:>8} {r['peak_mb']:>8} "
-                  f"{r['table_mb']:>9} {r['extra_over_table']:>11}", flush=True)
+                  f"{r['table_mb']:>9} {r['traced_mb']:>9} {r['traced_over_table']:>11}", flush=True)
     if args.json:
         Path(args.json).write_text(json.dumps({"slip_prob": args.slip, "rows": rows}, indent=1) + "\n")
 

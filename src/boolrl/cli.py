@@ -137,23 +137,35 @@ def _add_lifelong(sub: Any) -> None:
     p.set_defaults(func=_cmd_lifelong)
 
 
-def _cmd_lifelong(args: argparse.Namespace) -> int:
-    from .experiments import lifelong_result, summarise_lifelong, write_lifelong_csv
-
+def _run_and_write(args: argparse.Namespace, compute: Callable[[], dict], write: Callable[[Any, dict], None],
+                   summary: Callable[[dict], dict]) -> int:
+    """The shape of every experiment command: refuse a bad --out before any work, compute,
+    write the files as one set (boolrl.outputs), then print the JSON or a summary."""
     if args.out:
-        check_out_dir(args.out)  # before any work
-    result = lifelong_result(distribution=args.distribution, runs=args.runs, tasks=args.tasks, agent=args.agent,
-                             slip=args.slip, few_shot=args.few_shot, seed=args.seed, solved_when=args.solved_when,
-                             progress=_progress(args))
+        check_out_dir(args.out)
+    result = compute()
     if args.out:
         with output_set(args.out) as out:
-            write_lifelong_csv(out / "lifelong.csv", {f"{args.agent}-{args.distribution}": result})
-            _lifelong_png(out / "lifelong.png", {f"{args.agent}-{args.distribution}": result})
+            write(out, result)
     if args.json:
         print(json.dumps(result))
     else:
-        _emit(summarise_lifelong(result), False)
+        _emit(summary(result), False)
     return 0
+
+
+def _cmd_lifelong(args: argparse.Namespace) -> int:
+    from .experiments import lifelong_result, summarise_lifelong, write_lifelong_csv
+
+    def write(out: Any, result: dict) -> None:
+        series = {f"{args.agent}-{args.distribution}": result}
+        write_lifelong_csv(out / "lifelong.csv", series)
+        _lifelong_png(out / "lifelong.png", series)
+
+    return _run_and_write(args, lambda: lifelong_result(
+        distribution=args.distribution, runs=args.runs, tasks=args.tasks, agent=args.agent, slip=args.slip,
+        few_shot=args.few_shot, seed=args.seed, solved_when=args.solved_when, progress=_progress(args)),
+        write, summarise_lifelong)
 
 
 def _lifelong_png(path: Any, series: dict) -> None:
@@ -188,24 +200,21 @@ def _add_zeroshot(sub: Any) -> None:
 def _cmd_zeroshot(args: argparse.Namespace) -> int:
     from .experiments import write_zeroshot_csv, zeroshot_result
 
-    if args.out:
-        check_out_dir(args.out)  # before any work
-    result = zeroshot_result(tasks=args.tasks, slip=args.slip, seed=args.seed, episodes=args.episodes,
-                             progress=_progress(args))
-    if args.out:
+    def write(out: Any, result: dict) -> None:
         from . import plotting
 
-        with output_set(args.out) as out:
-            write_zeroshot_csv(out / "zeroshot.csv", [result])
-            ax = plotting.figure2([r["optimal"] for r in result["tasks"]], [r["composed"] for r in result["tasks"]],
-                                  title=f"slip {args.slip:g}")
-            (out / "zeroshot.png").write_bytes(plotting.to_png(ax.figure, dpi=120))
-    if args.json:
-        print(json.dumps(result))
-    else:
+        write_zeroshot_csv(out / "zeroshot.csv", [result])
+        ax = plotting.figure2([r["optimal"] for r in result["tasks"]], [r["composed"] for r in result["tasks"]],
+                              title=f"slip {args.slip:g}")
+        (out / "zeroshot.png").write_bytes(plotting.to_png(ax.figure, dpi=120))
+
+    def summary(result: dict) -> dict:
         gaps = [r["optimal"] - r["composed"] for r in result["tasks"]]
-        _emit({"tasks": len(gaps), "max_gap": max(gaps), "mean_gap": sum(gaps) / len(gaps)}, False)
-    return 0
+        return {"tasks": len(gaps), "max_gap": max(gaps), "mean_gap": sum(gaps) / len(gaps)}
+
+    return _run_and_write(args, lambda: zeroshot_result(tasks=args.tasks, slip=args.slip, seed=args.seed,
+                                                        episodes=args.episodes, progress=_progress(args)),
+                          write, summary)
 
 
 # reproduce ----------------------------------------------------------------------------

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from .. import Task, base_tasks, table1_base_tasks
-from .common import ExerciseSetupError, Verdict, as_task, is_int, self_check, sentence, unanswered, verdict
+from .common import ExerciseSetupError, Verdict, as_task, is_int, self_check, set_verdict, unanswered, verdict
 
 __all__ = ["check_table1", "check_table1_expression", "check_base_tasks", "check_base_task_counts"]
 
@@ -160,17 +160,13 @@ def check_base_task_counts(answer: Any, low: int = 2, high: int = 64) -> Verdict
         return verdict(False, "The answer should be a collection of whole numbers (goal counts).", name)
     exact = {n for n in range(low, high + 1)
              if len(table1_base_tasks(n)) != len(base_tasks(n))}
-    if mine == exact:
-        return verdict(True, f"They differ exactly for |G| in {sorted(exact)}: the powers of two, where "
-                              "labels 0…|G|−1 fill all k bits and one more label needs one more bit.", name)
-    missing, extra = sorted(exact - mine), sorted(mine - exact)
-    parts = []
-    if missing:
-        parts.append(f"you missed {len(missing)} value(s), e.g. |G| = {missing[0]}")
-    if extra:
-        n = extra[0]
+
+    def extra(n: int) -> str:
         if low <= n <= high:
-            parts.append(f"for |G| = {n} both schemes need {len(base_tasks(n))} base tasks")
-        else:
-            parts.append(f"{n} is outside the range {low}…{high}")
-    return verdict(False, sentence(parts), name)
+            return f"for |G| = {n} both schemes need {len(base_tasks(n))} base tasks"
+        return f"{n} is outside the range {low}…{high}"
+
+    return set_verdict(mine, exact, name, extra=extra,
+                       right=f"They differ exactly for |G| in {sorted(exact)}: the powers of two, where labels "
+                             "0…|G|−1 fill all k bits and one more label needs one more bit.",
+                       missed=lambda m: f"you missed {len(m)} value(s), e.g. |G| = {m[0]}")

@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 
 from .. import FourRooms, Task, compose, library_evfs, solve_evf
-from .common import (ExerciseSetupError, Verdict, evf_answer, goal_cells, self_check, sentence, unanswered,
-                     verdict, world)
+from .common import (ExerciseSetupError, Verdict, evf_answer, goal_cells, self_check, sentence, set_verdict,
+                     unanswered, verdict, world)
 
 __all__ = ["check_composition", "check_wrong_goals"]
 
@@ -93,16 +93,12 @@ def check_wrong_goals(answer: Any, expression: str, learned: Mapping[str, Task],
     composed = compose(expression, library)
     exact = solve_evf(env, target)
     wrong = set(np.flatnonzero(np.abs(composed.values - exact.values).max(axis=(0, 2)) > 1e-9).tolist())
-    if mine == wrong:
-        return verdict(True, f"The composition is wrong at exactly these {len(wrong)} goals: the task desires "
-                              "them, but no learned task does, so the library's Q̄_MAX is 0 there.", name)
-    missing, extra = sorted(wrong - mine), sorted(mine - wrong)
-    parts = []
-    if missing:
-        parts.append(f"you missed {len(missing)} goal(s), e.g. {env.goals[missing[0]]}")
-    if extra:
-        g = extra[0]
+    def extra(g: int) -> str:
         why = ("the composed task does not desire it, and 0 is right there" if not target.bits[g]
                else "a learned task desires it, so the library knows Q̄_MAX there")
-        parts.append(f"the composition is right at {env.goals[g]}: {why}")
-    return verdict(False, sentence(parts), name)
+        return f"the composition is right at {env.goals[g]}: {why}"
+
+    return set_verdict(mine, wrong, name, extra=extra,
+                       right=f"The composition is wrong at exactly these {len(wrong)} goals: the task desires them, "
+                             "but no learned task does, so the library's Q̄_MAX is 0 there.",
+                       missed=lambda m: f"you missed {len(m)} goal(s), e.g. {env.goals[m[0]]}")

@@ -148,6 +148,18 @@ def sentence(parts: list[str]) -> str:
     return text if text.endswith((".", "?", "!")) else text + "."
 
 
+def set_verdict(mine: set, exact: set, check: str, *, right: str, missed: Callable[[list], str],
+                extra: Callable[[Any], str]) -> Verdict:
+    """The verdict on an answer that is a set: right when it equals ``exact``; otherwise one
+    sentence on what it misses (``missed(sorted missing)``) and on its first extra element
+    (``extra(element)``)."""
+    if mine == exact:
+        return verdict(True, right, check)
+    missing, surplus = sorted(exact - mine), sorted(mine - exact)
+    parts = ([missed(missing)] if missing else []) + ([extra(surplus[0])] if surplus else [])
+    return verdict(False, sentence(parts), check)
+
+
 def is_int(x: Any) -> bool:
     """True for Python and numpy integers, but not for bools."""
     return not isinstance(x, bool) and isinstance(x, (int, np.integer))
