@@ -69,10 +69,17 @@ class Lockstep:
         return self.work[:, :, : self.n_states]
 
 
-def lockstep(model: TabularModel, tables: np.ndarray, bits: np.ndarray, *, extended: bool,
+def lockstep(model: TabularModel, tables: np.ndarray | None, bits: np.ndarray, *, extended: bool,
              max_steps: int) -> Lockstep:
-    """Lay out ``tables`` (A, B, S, G') of runs with tasks ``bits`` (B, G) for the engines."""
-    A, B, S, Gp = tables.shape
+    """Lay out ``tables`` (A, B, S, G') of runs with tasks ``bits`` (B, G) for the engines.
+
+    ``tables`` may be any view (it is copied once, into the layout), or ``None`` for zeros:
+    the layout is then the learner's only table-sized array.
+    """
+    A, S = model.n_actions, model.n_states
+    B, Gp = bits.shape[0], (bits.shape[1] if extended else 1)
+    if tables is not None and tables.shape != (A, B, S, Gp):
+        raise ValueError(f"tables have shape {tables.shape}, expected {(A, B, S, Gp)}")  # pragma: no cover
     goal_of_state = model.goal_of_state
     is_goal = goal_of_state >= 0
 
@@ -88,7 +95,8 @@ def lockstep(model: TabularModel, tables: np.ndarray, bits: np.ndarray, *, exten
     term_states = np.flatnonzero(model.terminal.any(axis=1))
     Sx = S + term_states.size  # real and virtual states
     work = np.zeros((A, B, Sx, Gp))
-    work[:, :, :S] = tables
+    if tables is not None:
+        work[:, :, :S] = tables
     work[:, :, S:] = done_target[:, term_states][None]
 
     succ, cum = model.successors()

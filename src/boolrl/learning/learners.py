@@ -143,14 +143,18 @@ def _learn(env: FourRooms, task: Any, *, extended: bool, runs: int, seed: Any, a
     engine = choose_engine(engine)
     bits = task_bits(env, task, runs)
     S, A, G = model.n_states, model.n_actions, model.n_goals
-    if extended:  # the engines' layout: (A, B, S, G'), G' = G goal columns, or 1 for a standard Q
-        tables = np.transpose(init_tables(init, (S, G, A), runs, env, "init"), (3, 0, 1, 2))
+    # the engines' layout is (A, B, S, G'), G' = G goal columns or 1 for a standard Q; without
+    # init the layout starts from zeros and is the only table-sized array while learning
+    if extended:
+        tables = None if init is None else np.transpose(init_tables(init, (S, G, A), runs, env, "init"), (3, 0, 1, 2))
         known = as_known_goals(known_goals, runs, G)
     else:
-        tables = np.transpose(init_tables(init, (S, A), runs, env, "init"), (2, 0, 1))[..., None]
+        tables = None if init is None else \
+            np.transpose(init_tables(init, (S, A), runs, env, "init"), (2, 0, 1))[..., None]
         known = np.ones((runs, 1), dtype=bool)
     gens = run_seeds(seed, runs)
-    lay = lockstep(model, np.ascontiguousarray(tables), bits, extended=extended, max_steps=env.max_steps)
+    lay = lockstep(model, tables, bits, extended=extended, max_steps=env.max_steps)
+    del tables  # copied into the layout
     checks = Checks.build(env, bits, lay.work, schedule, extended=extended, compiled=engine == "numba")
     referee = Referee(schedule, checks, runs)
     learner = new_learner(lay, known, alpha, alpha_decay)
@@ -167,6 +171,7 @@ def _learn(env: FourRooms, task: Any, *, extended: bool, runs: int, seed: Any, a
     if not extended:
         return QResult(**stats, q=np.ascontiguousarray(np.transpose(learned[..., 0], (1, 2, 0))))
     values = np.ascontiguousarray(np.transpose(learned, (1, 2, 3, 0)))  # (runs, S, G, A)
+    values.setflags(write=False)  # read-only, so each run's EVF shares it instead of copying
     return GOQLResult(**stats, evfs=[EVF(values[i], env.spec_key) for i in range(runs)], values=values,
                       goals_seen=known)
 
