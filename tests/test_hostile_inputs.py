@@ -157,3 +157,17 @@ def test_ctrl_c_exits_130_with_one_line_and_no_half_written_set(tmp_path):
     assert proc.returncode == 130, stderr
     assert "Traceback" not in stderr and len(stderr.strip().splitlines()) == 1 and "interrupted" in stderr
     assert not out.exists() and os.listdir(tmp_path) == []
+
+
+def test_results_do_not_depend_on_the_blas_thread_count():
+    """The planners run with one BLAS thread whatever the caller's setting, so the last digit
+    of a zeroshot result no longer changes with OPENBLAS_NUM_THREADS."""
+    # 50 tasks: the size at which the old code's last digits changed with the thread count
+    args = ["zeroshot", "--tasks", "50", "--slip", "0.2", "--episodes", "10", "--json", "--quiet"]
+    outs = []
+    for threads in ("1", "2"):
+        env = dict(os.environ, OPENBLAS_NUM_THREADS=threads, OMP_NUM_THREADS=threads)
+        done = _cli(*args, env=env)
+        assert done.returncode == 0, done.stderr
+        outs.append(done.stdout)
+    assert outs[0] == outs[1]
