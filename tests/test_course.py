@@ -150,7 +150,8 @@ def test_workbook_copies_clean_chapters_and_never_touches_the_book(tmp_path):
     done = subprocess.run([sys.executable, "-m", "boolrl", "workbook", str(tmp_path / "wb"), "--book", str(BOOK)],
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    assert sorted(p.name for p in (tmp_path / "wb").iterdir()) == sorted([p.name for p in CHAPTERS] + ["README.txt"])
+    assert sorted(p.name for p in (tmp_path / "wb").iterdir()) == sorted([p.name for p in CHAPTERS] + ["README.txt", "_data"])
+    assert (tmp_path / "wb" / "_data" / "runtimes.json").read_bytes() == (BOOK / "_data" / "runtimes.json").read_bytes()
     assert "make a new copy" in (tmp_path / "wb" / "README.txt").read_text()
     for path in CHAPTERS:
         book, copy_ = _nb(path), _nb(tmp_path / "wb" / path.name)

@@ -430,4 +430,9 @@ def write_workbook(directory: str | Path, book: str | Path | None = None, *, for
     for name, nb in converted:
         _write(root / name, nb)
         written.append(root / name)
+    # the chapters' headers read their measured run times from here
+    runtimes = (Path(book) if book is not None else default_book()) / "_data" / "runtimes.json"
+    if runtimes.is_file():
+        (root / "_data").mkdir(exist_ok=True)
+        (root / "_data" / "runtimes.json").write_bytes(runtimes.read_bytes())
     return written
