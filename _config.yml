@@ -16,8 +16,6 @@ execute:
   allow_errors: false
 
 parse:
-  # "##" and "###" headings get anchors (slugs such as #67-what-counts-as-solved-...): the ledger links to them.
-  myst_heading_anchors: 3
   myst_enable_extensions:
     - dollarmath
     - amsmath
@@ -41,6 +39,8 @@ sphinx:
     a11y_fixes: book/_ext
   config:
     html_show_copyright: false
+    # "##" and "###" headings get anchors (slugs such as #67-what-counts-as-solved-...): the ledger links to them.
+    myst_heading_anchors: 3
     bibtex_reference_style: label
     # One output box per cell, even when a cell prints in several chunks.
     nb_merge_streams: true
