@@ -40,6 +40,13 @@ def test_no_screenshots_left_unless_asked(chromium_executable, tmp_path_factory)
                if p.stat().st_mtime >= browserkit.SESSION_START]
     assert not folders, f"screenshot folders created in {tempfile.gettempdir()}: {folders}"
     basetemp = tmp_path_factory.getbasetemp()
+    repo = Path(__file__).resolve().parents[2]
+
+    def copied_from_repo(p: Path) -> bool:  # e.g. the book's own figure data, copied into a lab root
+        rel = p.relative_to(basetemp).parts
+        return any((repo.joinpath(*rel[i:])).is_file() for i in range(1, len(rel)))
+
     pngs = [p for p in basetemp.rglob("*.png")
-            if not any(part.startswith("book-build") for part in p.relative_to(basetemp).parts)]
+            if not any(part.startswith("book-build") for part in p.relative_to(basetemp).parts)
+            and not copied_from_repo(p)]
     assert not pngs, f"PNG files left in {basetemp}: {pngs[:5]}"
