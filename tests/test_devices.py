@@ -52,10 +52,15 @@ def test_under_the_policy_device_the_lifelong_agents_keep_their_decisions_and_le
             assert rp.learned == rv.learned and sum(rp.learned) == n_learned
             for learned, sv, sp in zip(rp.learned, rv.samples, rp.samples):
                 assert (sp == 0) if not learned else (0 < sp <= sv)
-    m_v = run_maxqinit(ENV, "worst", runs=2, tasks=12, seed=3)
-    m_p = run_maxqinit(ENV, "worst", runs=2, tasks=12, seed=3, solved_when="policy")
+    # MaxQInit: the first task of a lifetime starts from zeros under both devices, so the same
+    # seed gives the same run up to the earlier stop. Later tasks start from the max of the
+    # earlier tables, which differ between the devices, so their runs differ too (at the
+    # paper's scale 11 of 2,500 MaxQInit tasks cost more under "policy"; none of the
+    # composing agent's, whose learned tasks always start from zeros).
+    m_v = run_maxqinit(ENV, "worst", runs=3, tasks=6, seed=3)
+    m_p = run_maxqinit(ENV, "worst", runs=3, tasks=6, seed=3, solved_when="policy")
     for rv, rp in zip(m_v, m_p):
-        assert all(0 < sp <= sv for sv, sp in zip(rv.samples, rp.samples))
+        assert 0 < rp.samples[0] <= rv.samples[0] and all(s > 0 for s in rp.samples)
 
 
 def test_default_stop_names_the_devices():

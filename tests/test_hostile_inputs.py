@@ -171,3 +171,14 @@ def test_results_do_not_depend_on_the_blas_thread_count():
         assert done.returncode == 0, done.stderr
         outs.append(done.stdout)
     assert outs[0] == outs[1]
+
+
+def test_learners_refuse_a_table_over_the_limit_before_allocating_it(monkeypatch):
+    from boolrl import Budget, LearningError, goql
+    from boolrl import planning
+    from boolrl.learning import learners
+
+    monkeypatch.setattr(learners, "MAX_TABLE_BYTES", 2**20)
+    with pytest.raises(LearningError, match="over the limit"):
+        goql(ENV, boolrl.Task.full(40), runs=100, stop=Budget(samples=10))
+    assert planning.MAX_TABLE_BYTES == 2 * 2**30  # the documented default, shared with the planners

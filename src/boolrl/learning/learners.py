@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..evf import EVF
+from ..planning import MAX_TABLE_BYTES
 from ..tasks import Task
 from ..world import FourRooms
 from .driver import drive, new_learner
@@ -143,6 +144,11 @@ def _learn(env: FourRooms, task: Any, *, extended: bool, runs: int, seed: Any, a
     engine = choose_engine(engine)
     bits = task_bits(env, task, runs)
     S, A, G = model.n_states, model.n_actions, model.n_goals
+    need = A * runs * (S + model.n_goals) * (G if extended else 1) * 8  # the lockstep table, virtual rows included
+    if need > MAX_TABLE_BYTES:
+        raise LearningError(f"{runs} run(s) of {S:,} states x {G if extended else 1:,} goal column(s) x {A} actions "
+                            f"need a {need / 2**30:.1f} GiB table, over the limit of {MAX_TABLE_BYTES / 2**30:.0f} GiB "
+                            "(planning.MAX_TABLE_BYTES); use fewer runs or goals")
     # the engines' layout is (A, B, S, G'), G' = G goal columns or 1 for a standard Q; without
     # init the layout starts from zeros and is the only table-sized array while learning
     if extended:
