@@ -17,8 +17,10 @@ def new_learner(lay: Lockstep, known: np.ndarray, alpha: float, alpha_decay: flo
     # A goal not yet seen keeps its initial values. If those are all +0.0, updating its
     # column anyway is harmless — its targets are γ·0 or 0, so it stays exactly +0.0 — and
     # the per-goal mask is needed only when ``init`` gives unseen goals values.
-    unseen = lay.tables().transpose(1, 3, 0, 2)[~known]
-    masked = bool((unseen != 0).any() or np.signbit(unseen).any())
+    # (looked at column by column: a boolean index over the whole table would copy it)
+    tables = lay.tables()  # (A, B, S, G')
+    masked = any(bool(np.signbit(tables[:, b, :, g]).any() or tables[:, b, :, g].any())
+                 for b, g in zip(*np.nonzero(~known)))
     decay = alpha_decay > 0
     return Learner(q=lay.q, known=known, masked=masked, alpha=alpha, alpha_decay=alpha_decay,
                    visits=np.zeros(lay.q.shape[0] if decay else 1, dtype=np.int64),

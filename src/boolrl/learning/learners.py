@@ -176,8 +176,10 @@ def _learn(env: FourRooms, task: Any, *, extended: bool, runs: int, seed: Any, a
     learned = lay.tables()  # (A, B, S, G')
     if not extended:
         return QResult(**stats, q=np.ascontiguousarray(np.transpose(learned[..., 0], (1, 2, 0))))
-    values = np.ascontiguousarray(np.transpose(learned, (1, 2, 3, 0)))  # (runs, S, G, A)
-    values.setflags(write=False)  # read-only, so each run's EVF shares it instead of copying
+    # (runs, S, G, A) as a read-only view of the learned tables, not a copy: the result then
+    # holds one table's worth of memory, and each run's EVF shares it
+    values = np.transpose(learned, (1, 2, 3, 0))
+    values.setflags(write=False)
     return GOQLResult(**stats, evfs=[EVF(values[i], env.spec_key) for i in range(runs)], values=values,
                       goals_seen=known)
 
