@@ -47,6 +47,9 @@ def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     env = dict(os.environ)
     # The grading kernels must import this very boolrl.
     env["PYTHONPATH"] = os.pathsep.join([str(Path(boolrl.__file__).parents[1]), env.get("PYTHONPATH", "")])
+    # nbgrader runs its database migrations with the `alembic` command of its environment,
+    # which is on PATH only when that environment is activated (the README runs .venv/bin/pytest)
+    env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
     done = subprocess.run(list(args), cwd=cwd, env=env, capture_output=True, text=True, timeout=1800)
     assert done.returncode == 0, done.stderr[-3000:]
     return done

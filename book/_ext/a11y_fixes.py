@@ -8,7 +8,7 @@ Found by the axe-core audit in tests/browser/test_built_book.py:
   (and axe) sees a list whose children are not list items. The entries are list items, so
   we say so: ``role="listitem"``. The HTML is otherwise unchanged.
 * **Code comments** (``color-contrast``, serious): the light theme's comment grey has a
-  contrast of 3.3:1 on the code background; ``static/boolrl-a11y.css`` darkens it to 5.9:1.
+  contrast of 3.3-3.9:1 on the code background; ``static/boolrl-a11y.css`` darkens it to 7.4:1.
 """
 
 from __future__ import annotations
