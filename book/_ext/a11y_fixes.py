@@ -7,13 +7,9 @@ Found by the axe-core audit in tests/browser/test_built_book.py:
   ``<div role="list">``. DPUB-ARIA 1.1 deprecates ``doc-biblioentry``, so a screen reader
   (and axe) sees a list whose children are not list items. The entries are list items, so
   we say so: ``role="listitem"``. The HTML is otherwise unchanged.
-* **Code comments** (``color-contrast``, serious): the light theme's comment grey has a
-  contrast of 3.3-3.9:1 on the code background; ``static/boolrl-a11y.css`` darkens it to 7.4:1.
 """
 
 from __future__ import annotations
-
-from pathlib import Path
 
 from sphinx.application import Sphinx
 
@@ -31,12 +27,6 @@ def _fix_body(app: Sphinx, pagename: str, templatename: str, context: dict, doct
     context["body"] = body
 
 
-def _add_static(app: Sphinx) -> None:
-    app.config.html_static_path.append(str(Path(__file__).parent / "static"))
-
-
 def setup(app: Sphinx) -> dict:
     app.connect("html-page-context", _fix_body)
-    app.connect("builder-inited", _add_static)
-    app.add_css_file("boolrl-a11y.css")
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -220,6 +220,9 @@ def test_built_page_accessible(stem, book_site, page, axe_script):
     no serious or critical violations."""
     load_page(page, book_site, stem)
     page.evaluate("() => document.querySelectorAll('details').forEach(d => { d.open = true; })")
+    # sphinx-togglebutton fades opened content in: audit the colours once the fade is over
+    # (mid-fade, text is blended with the background and axe measures a contrast no reader sees)
+    page.evaluate("() => Promise.all(document.getAnimations().map(a => a.finished))")
     for rule, why in BOOK_AXE_DISABLED.items():
         print(f"axe rule {rule} not run on the book: {why}")
     report = browserkit.run_axe(page, axe_script, disabled=BOOK_AXE_DISABLED)
