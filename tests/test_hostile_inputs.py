@@ -93,14 +93,17 @@ def test_sizes_have_upper_bounds(option, limit, capsys):
         main(["zeroshot", "--episodes", "1000000000", "--quiet"])
 
 
-def test_out_that_is_a_file_or_under_a_file_is_refused_before_any_work(tmp_path, capsys):
+def test_out_that_is_a_file_or_under_a_file_is_refused_before_any_work(tmp_path, capsys, monkeypatch):
+    from boolrl import experiments
+
+    def no_work(**kwargs):
+        raise AssertionError("the experiment ran although --out was bad")
+
+    monkeypatch.setattr(experiments, "lifelong_result", no_work)  # the refusal must come first
     f = tmp_path / "afile"
     f.write_text("keep me")
     for out in (f, f / "sub"):
-        started = time.perf_counter()
-        # 1000 runs would take many minutes: the refusal must come first
         assert main(["lifelong", "--runs", "1000", "--out", str(out), "--quiet"]) == 2
-        assert time.perf_counter() - started < 60  # generous; the point is "before the work"
         err = capsys.readouterr().err
         assert "--out" in err and "file" in err and "Traceback" not in err
     assert f.read_text() == "keep me"
@@ -151,7 +154,7 @@ def test_ctrl_c_exits_130_with_one_line_and_no_half_written_set(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "boolrl", "lifelong", "--runs", "200", "--tasks", "200",
                              "--distribution", "worst", "--out", str(out), "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)  # past start-up, inside the work
+    time.sleep(8.0)  # past start-up (imports take up to ~5 s on a loaded 2-core machine), inside the work
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr

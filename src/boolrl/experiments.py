@@ -307,8 +307,7 @@ def _run_jobs(jobs: list[tuple], n_procs: int, bar) -> dict[tuple, dict]:
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     # "spawn": fresh interpreters, no state shared with the parent (numba and BLAS threads
-    # do not survive a fork safely); one BLAS thread each, as the planners use anyway.
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    # do not survive a fork safely); the planners limit BLAS to one thread in each.
     results = {}
     with ProcessPoolExecutor(max_workers=n_procs, mp_context=multiprocessing.get_context("spawn")) as pool:
         for done in as_completed([pool.submit(_reproduce_job, job) for job in jobs]):

@@ -18,16 +18,27 @@ from __future__ import annotations
 
 import functools
 import weakref
-from typing import Any, Callable, TypeVar
+from typing import TYPE_CHECKING, Any, Callable, TypeVar
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse import linalg as splinalg
 from threadpoolctl import ThreadpoolController
 
 from .evf import EVF
 from .tasks import as_bits
 from .world import PAPER_REWARDS, STAY, FourRooms, TabularModel, check_world
+
+if TYPE_CHECKING:
+    from scipy import sparse
+
+
+def _scipy():
+    """scipy.sparse and its solvers, imported on first use: only worlds over
+    :data:`DENSE_STATES` states and undiscounted evaluation need them, so ``import boolrl``
+    does not pay for them."""
+    from scipy import sparse
+    from scipy.sparse import linalg
+
+    return sparse, linalg
 
 __all__ = ["solve_q", "solve_evf", "evaluate", "extended_reward", "PlanningError"]
 
@@ -105,6 +116,7 @@ def _dense(model: TabularModel) -> bool:
 
 def _transitions(model: TabularModel) -> sparse.csr_matrix:
     """The model as a sparse (S·A, S) matrix: row ``s·A + a`` holds ``P(· | s, a)``."""
+    sparse, _ = _scipy()
     S, A, K = model.next_states.shape
     rows = np.repeat(np.arange(S * A), K)
     m = sparse.csr_matrix((model.probs.ravel(), (rows, model.next_states.ravel())), shape=(S * A, S))
@@ -112,13 +124,20 @@ def _transitions(model: TabularModel) -> sparse.csr_matrix:
     return m
 
 
-def _policy_matrix(model: TabularModel, policy: np.ndarray) -> sparse.csr_matrix:
-    """``P_π`` (S, S) of a deterministic policy (S,), with terminal transitions removed."""
-    S = model.n_states
-    s = np.arange(S)
-    nxt, prob = model.next_states[s, policy], model.probs[s, policy] * ~model.terminal[s, policy][:, None]
-    rows = np.repeat(s, nxt.shape[1])
-    return sparse.csr_matrix((prob.ravel(), (rows, nxt.ravel())), shape=(S, S))
+def _policy_matrix(model: TabularModel, cont: np.ndarray) -> sparse.csr_matrix:
+    """``P_π`` (S, S), sparse, from ``cont`` (S, A): the probability that the policy acts ``a``
+    in ``s`` and the episode goes on (terminal transitions removed)."""
+    sparse, _ = _scipy()
+    S, A, K = model.next_states.shape
+    weights = (cont[:, :, None] * model.probs).ravel()
+    return sparse.csr_matrix((weights, (np.repeat(np.arange(S), A * K), model.next_states.ravel())), shape=(S, S))
+
+
+def _continuing(model: TabularModel, policy: np.ndarray) -> np.ndarray:
+    """``cont`` (S, A) of a deterministic policy (S,): 1 where it acts and does not end."""
+    cont = np.zeros(model.terminal.shape)
+    cont[np.arange(model.n_states), policy] = 1.0
+    return cont * ~model.terminal
 
 
 def _ends(model: TabularModel, weights: np.ndarray) -> np.ndarray:
@@ -153,9 +172,11 @@ def _evaluate_columns(model: TabularModel, reward: np.ndarray, policy: np.ndarra
             if not _ends(model, np.eye(model.n_actions, dtype=bool)[policy[:, k]]).all():  # pragma: no cover
                 raise PlanningError("policy iteration met a policy that never ends the episode (γ = 1)")
     if not _dense(model):
+        sparse, splinalg = _scipy()
         eye = sparse.identity(S, format="csc")
         return np.column_stack([
-            splinalg.spsolve((eye - model.gamma * _policy_matrix(model, policy[:, k])).tocsc(), r_pi[:, k])
+            splinalg.spsolve((eye - model.gamma * _policy_matrix(model, _continuing(model, policy[:, k]))).tocsc(),
+                             r_pi[:, k])
             for k in range(K)])
     out = np.empty((S, K))
     batch = max(1, _DENSE_BATCH_BYTES // (2 * S * S * 8))
@@ -349,23 +370,19 @@ def evaluate(env: FourRooms, task: Any, policy: np.ndarray) -> np.ndarray:
     if _dense(model):
         P_pi = np.einsum("sa,sat->st", cont, model.P)
         return np.linalg.solve(np.eye(S) - model.gamma * P_pi, r_pi)
-    K = model.next_states.shape[2]
-    weights = (cont[:, :, None] * model.probs).ravel()  # (S·A·K,)
-    P_pi = sparse.csr_matrix((weights, (np.repeat(np.arange(S), A * K), model.next_states.ravel())), shape=(S, S))
+    sparse, splinalg = _scipy()
+    P_pi = _policy_matrix(model, cont)
     return splinalg.spsolve((sparse.identity(S, format="csc") - model.gamma * P_pi).tocsc(), r_pi)
 
 
 
 def _evaluate_undiscounted(model: TabularModel, pi: np.ndarray, cont: np.ndarray, r_pi: np.ndarray) -> np.ndarray:
     """γ = 1: the expected total reward; −∞ where the policy may walk forever (step < 0)."""
-    S, A, K = model.next_states.shape
-    ends = _ends(model, pi)
-    V = np.full(S, -np.inf)
-    idx = np.flatnonzero(ends)
+    sparse, splinalg = _scipy()
+    V = np.full(model.n_states, -np.inf)
+    idx = np.flatnonzero(_ends(model, pi))
     if idx.size:
-        weights = (cont[:, :, None] * model.probs).ravel()
-        P_pi = sparse.csr_matrix((weights, (np.repeat(np.arange(S), A * K), model.next_states.ravel())),
-                                 shape=(S, S))[idx][:, idx]  # a state that ends surely only reaches such states
+        P_pi = _policy_matrix(model, cont)[idx][:, idx]  # a state that ends surely only reaches such states
         M = (sparse.identity(idx.size, format="csc") - P_pi).tocsc()
         V[idx] = splinalg.spsolve(M, r_pi[idx]) if idx.size > 1 else r_pi[idx] / M.toarray()[0]
     return V

@@ -625,10 +625,9 @@ class FourRooms(gym.Env):
 
 def diameter(env: "FourRooms") -> int:
     """The longest shortest path (in moves) between two free cells of the world's map."""
-    succ = env.model.next_states  # deterministic moves give the graph when slip_prob = 0
-    if env.slip_prob > 0:
-        succ = FourRooms(layout=env.layout, goals=env.goals).model.next_states
-    neighbours = [sorted(set(succ[s, :, 0].tolist()) - {s}) for s in range(env.n_states)]
+    free = parse_layout(env.layout)
+    neighbours = [sorted({env.state_of(_move(free, cell, d)) for d in range(_N_MOVES)} - {s})
+                  for s, cell in enumerate(env.cells)]
     longest = 0
     for start in range(env.n_states):
         dist = {start: 0}

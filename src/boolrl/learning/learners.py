@@ -75,8 +75,8 @@ def goql(
         Exploration probability (default 0.5).
     stop : rule or sequence of rules
         :class:`UntilClose` (default ``UntilClose()``), :class:`UntilGreedyOptimal`,
-        :class:`Budget`; with several rules a run stops when the first one fires. Each run
-        stops on its own; a stopped run's table is frozen.
+        :class:`UntilPolicyOptimal`, :class:`Budget`; with several rules a run stops when the
+        first one fires. Each run stops on its own; a stopped run's table is frozen.
     init : EVF, array (S, G, A), array (runs, S, G, A), or a list of EVFs/arrays per run
         Initial ``Q̄`` (e.g. a composed EVF, for few-shot transfer). Default zeros.
     known_goals : Task or bool array (G,) or (runs, G)
