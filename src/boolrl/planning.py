@@ -18,27 +18,16 @@ from __future__ import annotations
 
 import functools
 import weakref
-from typing import TYPE_CHECKING, Any, Callable, TypeVar
+from typing import Any, Callable, TypeVar
 
 import numpy as np
+from scipy import sparse
+from scipy.sparse import linalg as splinalg
 from threadpoolctl import ThreadpoolController
 
 from .evf import EVF
 from .tasks import as_bits
 from .world import PAPER_REWARDS, STAY, FourRooms, TabularModel, check_world
-
-if TYPE_CHECKING:
-    from scipy import sparse
-
-
-def _scipy():
-    """scipy.sparse and its solvers, imported on first use: only worlds over
-    :data:`DENSE_STATES` states and undiscounted evaluation need them, so ``import boolrl``
-    does not pay for them."""
-    from scipy import sparse
-    from scipy.sparse import linalg
-
-    return sparse, linalg
 
 __all__ = ["solve_q", "solve_evf", "evaluate", "extended_reward", "PlanningError"]
 
@@ -116,7 +105,6 @@ def _dense(model: TabularModel) -> bool:
 
 def _transitions(model: TabularModel) -> sparse.csr_matrix:
     """The model as a sparse (S·A, S) matrix: row ``s·A + a`` holds ``P(· | s, a)``."""
-    sparse, _ = _scipy()
     S, A, K = model.next_states.shape
     rows = np.repeat(np.arange(S * A), K)
     m = sparse.csr_matrix((model.probs.ravel(), (rows, model.next_states.ravel())), shape=(S * A, S))
@@ -127,7 +115,6 @@ def _transitions(model: TabularModel) -> sparse.csr_matrix:
 def _policy_matrix(model: TabularModel, cont: np.ndarray) -> sparse.csr_matrix:
     """``P_π`` (S, S), sparse, from ``cont`` (S, A): the probability that the policy acts ``a``
     in ``s`` and the episode goes on (terminal transitions removed)."""
-    sparse, _ = _scipy()
     S, A, K = model.next_states.shape
     weights = (cont[:, :, None] * model.probs).ravel()
     return sparse.csr_matrix((weights, (np.repeat(np.arange(S), A * K), model.next_states.ravel())), shape=(S, S))
@@ -172,7 +159,6 @@ def _evaluate_columns(model: TabularModel, reward: np.ndarray, policy: np.ndarra
             if not _ends(model, np.eye(model.n_actions, dtype=bool)[policy[:, k]]).all():  # pragma: no cover
                 raise PlanningError("policy iteration met a policy that never ends the episode (γ = 1)")
     if not _dense(model):
-        sparse, splinalg = _scipy()
         eye = sparse.identity(S, format="csc")
         return np.column_stack([
             splinalg.spsolve((eye - model.gamma * _policy_matrix(model, _continuing(model, policy[:, k]))).tocsc(),
@@ -370,7 +356,6 @@ def evaluate(env: FourRooms, task: Any, policy: np.ndarray) -> np.ndarray:
     if _dense(model):
         P_pi = np.einsum("sa,sat->st", cont, model.P)
         return np.linalg.solve(np.eye(S) - model.gamma * P_pi, r_pi)
-    sparse, splinalg = _scipy()
     P_pi = _policy_matrix(model, cont)
     return splinalg.spsolve((sparse.identity(S, format="csc") - model.gamma * P_pi).tocsc(), r_pi)
 
@@ -378,7 +363,6 @@ def evaluate(env: FourRooms, task: Any, policy: np.ndarray) -> np.ndarray:
 
 def _evaluate_undiscounted(model: TabularModel, pi: np.ndarray, cont: np.ndarray, r_pi: np.ndarray) -> np.ndarray:
     """γ = 1: the expected total reward; −∞ where the policy may walk forever (step < 0)."""
-    sparse, splinalg = _scipy()
     V = np.full(model.n_states, -np.inf)
     idx = np.flatnonzero(_ends(model, pi))
     if idx.size:
