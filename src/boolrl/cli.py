@@ -382,8 +382,13 @@ def _add_sweep(sub: Any) -> None:
     p.add_argument("--runs", type=_count("runs"), metavar="N",
                    help=f"lifetimes per setting and series (default {DEFAULTS['runs']}, at most {LIMITS['runs']:,})")
     p.add_argument("--series", choices=list(SERIES), nargs="+", metavar="NAME",
-                   help=f"series to run (default all: {', '.join(repr(n) for n in SERIES)})")
+                   help=f"series to run, of {', '.join(repr(n) for n in SERIES)} (default Figure 3's: "
+                        f"{', '.join(repr(n) for n in DEFAULTS['series'])})")
     p.add_argument("--seed", type=_seed, help=f"random seed, a non-negative integer (default {DEFAULTS['seed']})")
+    p.add_argument("--convention", choices=("paper", "authors"), default=None,
+                   help="reward convention of every job: paper (default; goal reward 1, gamma 0.95) or authors "
+                        "(their code's: step -0.1, goal 2, wrong-goal penalty, gamma 1); recorded in sweep.json "
+                        "when not the default")
     engine = p.add_mutually_exclusive_group()
     engine.add_argument("--jobs", type=_count("jobs"), default=None,
                         help="local worker processes (default: one per core); results do not depend on it")
@@ -399,7 +404,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from . import sweep
 
     plan = sweep.resolve_plan(args.out, epsilon=args.epsilon, solved_when=args.solved_when, slip=args.slip,
-                              tasks=args.tasks, runs=args.runs, series=args.series, seed=args.seed, tol=args.tol)
+                              tasks=args.tasks, runs=args.runs, series=args.series, seed=args.seed, tol=args.tol,
+                              convention=args.convention)
     if args.report:
         if args.scheduler is not None or args.jobs is not None:
             raise ExperimentError("--report computes nothing: it takes no --jobs or --scheduler")

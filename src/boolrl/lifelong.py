@@ -82,7 +82,7 @@ DEFAULT_EPSILON = 0.5
 DEFAULT_ALPHA = 1.0
 
 #: Where Algorithm 1 starts learning a task it cannot compose (``run_lifelong(start=...)``).
-STARTS = ("zeros", "few_shot", "max")
+STARTS = ("zeros", "few_shot", "max", "optimistic")
 
 def _as_seed_sequence(seed: int | np.random.SeedSequence | None) -> np.random.SeedSequence:
     """``seed`` as a SeedSequence: one given is used as is, else a checked integer (or None)."""
@@ -275,7 +275,7 @@ def run_lifelong(
     alpha : float in (0, 1]
         GOQL's step size (default 1, as in the authors' code; with slips the first step of
         the decaying sequence ``α_n = alpha · n^(-alpha_decay)``).
-    start : "zeros", "few_shot", "max" or float
+    start : "zeros", "few_shot", "max", "optimistic" or float
         Where learning a task the library cannot compose starts. ``"zeros"`` (default): the
         paper's Algorithm 1. ``"few_shot"``: :func:`few_shot_init` (beyond the paper).
         ``"max"``: :func:`max_init`, the element-wise max over the library's EVFs — MaxQInit
@@ -284,8 +284,9 @@ def run_lifelong(
         the test reads only task vectors, never the learned values. A number: every learned
         table starts at this constant (0 is ``"zeros"``; beyond the paper), with every goal's
         column updated from the first step (``known_goals`` all goals), so a start at an upper
-        bound of the values (1 in the paper's convention) is an optimistic initialisation
-        everywhere. Not with ``few_shot``.
+        bound of the values is an optimistic initialisation everywhere. ``"optimistic"`` is
+        that number at ``r_MAX`` (the world's ``rewards.desired``: 1 in the paper's convention,
+        2 in the authors'), which no value exceeds. Not with ``few_shot``.
     stop, alpha_decay :
         Stopping rule and step-size decay; default :func:`default_stop` for ``solved_when``.
     solved_when : {"values", "policy"}
@@ -304,6 +305,8 @@ def run_lifelong(
     test = _check.choice(test, "test", TESTS)
     epsilon, alpha = _learner_settings(epsilon, alpha)
     start = _start(start, few_shot)
+    if start == "optimistic":  # a constant start at r_MAX: no value of any task exceeds it
+        start = float(env.model.rewards.desired)
     constant = 0.0 if isinstance(start, str) else start
     lifetimes = [_algorithm_1(env, task_list, test=test, start=start if isinstance(start, str) else "zeros")
                  for task_list in task_lists]

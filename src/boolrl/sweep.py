@@ -51,9 +51,9 @@ from .errors import ExperimentError, LifelongError, OutputError
 from .lifelong import (SOLVED_WHEN, VALUES_TOL, LifelongRun, default_stop, run_lifelong, run_maxqinit,
                        seed_sequence)
 from .outputs import MANIFEST, check_out_dir, claim_out_dir, output_set, write_file
-from .world import FourRooms
+from .world import FourRooms, authors_rewards
 
-__all__ = ["Series", "SERIES", "REFERENCE", "Setting", "SweepPlan", "Job", "JobResult", "SweepResult",
+__all__ = ["Series", "SERIES", "FIGURE3_SERIES", "CONVENTIONS", "REFERENCE", "sweep_world", "Setting", "SweepPlan", "Job", "JobResult", "SweepResult",
            "make_plan", "resolve_plan", "lifetime_seed", "run_job", "computed_as", "sweep", "read_sweep", "report",
            "local_executor", "dask_executor"]
 
@@ -95,7 +95,22 @@ SERIES: dict[str, Series] = {
     "D_best": Series("best", run_lifelong),
     "MaxQInit": Series("sampled", run_maxqinit, baseline=True),  # the paper's baseline, on D_sampled
     "MaxQInit on D_worst": Series("worst", run_maxqinit, baseline=True),  # on D_worst's very tasks
+    # MaxQInit as Abel et al. (2018) publish it: the first 20 tasks from r_MAX, then the max
+    "MaxQInit (published)": Series("sampled", run_maxqinit, {"start": "optimistic"}, baseline=True),
+    "MaxQInit (published) on D_worst": Series("worst", run_maxqinit, {"start": "optimistic"}, baseline=True),
+    # composition together with MaxQInit (the paper's conclusion): compose when it can, else
+    # learn from the max over the library's EVFs
+    "D_worst, MaxQInit start": Series("worst", run_lifelong, {"start": "max"}),
+    "D_sampled, MaxQInit start": Series("sampled", run_lifelong, {"start": "max"}),
+    # the optimism ablation: Algorithm 1 learning every task from the constant r_MAX
+    "D_worst, optimistic start": Series("worst", run_lifelong, {"start": "optimistic"}),
 }
+
+#: The series of the paper's Figure 3 (and the baseline on D_worst's tasks): a sweep's default.
+FIGURE3_SERIES = ("D_worst", "D_sampled", "D_best", "MaxQInit", "MaxQInit on D_worst")
+
+#: The reward conventions a sweep can run in (``--convention``; :func:`sweep_world`).
+CONVENTIONS = ("paper", "authors")
 
 #: The series the paper's worst-case claim is about: the verdict table sets it against every baseline.
 REFERENCE = "D_worst"
@@ -127,11 +142,11 @@ def _number(x: float | int) -> str:
 
 #: The plan's fields and the flags that set them (for the message when a rerun's flags differ).
 _FLAGS = {"epsilon": "--epsilon", "solved_when": "--solved-when", "slip": "--slip", "tasks": "--tasks",
-          "runs": "--runs", "series": "--series", "seed": "--seed", "tol": "--tol"}
+          "runs": "--runs", "series": "--series", "seed": "--seed", "tol": "--tol", "convention": "--convention"}
 
 #: What a new sweep runs when a flag is not given.
 DEFAULTS = {"epsilon": (0.5,), "solved_when": ("values",), "slip": (0.0,), "tasks": (50,), "runs": 25,
-            "series": tuple(SERIES), "seed": 0, "tol": VALUES_TOL}
+            "series": FIGURE3_SERIES, "seed": 0, "tol": VALUES_TOL, "convention": "paper"}
 
 
 @dataclass(frozen=True)
@@ -152,6 +167,7 @@ class SweepPlan:
     series: tuple[str, ...]
     seed: int
     tol: float = VALUES_TOL
+    convention: str = "paper"
 
     def settings(self) -> list[Setting]:
         """Every point of the grid, in the plan's order."""
@@ -160,15 +176,18 @@ class SweepPlan:
 
     def jobs(self) -> list["Job"]:
         """Every job: each setting × series × lifetime."""
-        return [Job(setting, name, lifetime, self.seed, self.tol) for setting in self.settings()
+        return [Job(setting, name, lifetime, self.seed, self.tol, self.convention) for setting in self.settings()
                 for name in self.series for lifetime in range(self.runs)]
 
     def to_json(self) -> dict:
-        """The plan as JSON; ``tol`` only when it is not the default, so a default plan reads as
-        it did before the option existed (and a plan without it is read as the default)."""
+        """The plan as JSON; ``tol`` and ``convention`` only when not the default, so a default
+        plan reads as it did before the options existed (and a plan without them is read as
+        the default)."""
         out = {f.name: list(v) if isinstance(v := getattr(self, f.name), tuple) else v for f in fields(self)}
         if self.tol == VALUES_TOL:
             del out["tol"]
+        if self.convention == "paper":
+            del out["convention"]
         return out
 
     def flags(self, names: Sequence[str] | None = None) -> str:
@@ -188,7 +207,8 @@ def _quote(text: str) -> str:
 def make_plan(*, epsilon: Sequence[float] = DEFAULTS["epsilon"], solved_when: Sequence[str] = DEFAULTS["solved_when"],
               slip: Sequence[float] = DEFAULTS["slip"], tasks: Sequence[int] = DEFAULTS["tasks"],
               runs: int = DEFAULTS["runs"], series: Sequence[str] = DEFAULTS["series"],
-              seed: int = DEFAULTS["seed"], tol: float | None = None) -> SweepPlan:
+              seed: int = DEFAULTS["seed"], tol: float | None = None,
+              convention: str = DEFAULTS["convention"]) -> SweepPlan:
     """A checked :class:`SweepPlan`.
 
     Parameters
@@ -211,6 +231,9 @@ def make_plan(*, epsilon: Sequence[float] = DEFAULTS["epsilon"], solved_when: Se
         The values criterion's tolerance in a deterministic world (None: 1e-3, ours; the
         authors' code uses 1e-5). Another than the default needs every setting to be the
         values criterion without slips: the only one with a table tolerance.
+    convention : {"paper", "authors"}
+        The reward convention every job runs in (:func:`sweep_world`): the paper's (default)
+        or the authors' code's (step −0.1, γ = 1, wrong-goal penalty, every goal terminal).
 
     Raises
     ------
@@ -230,7 +253,8 @@ def make_plan(*, epsilon: Sequence[float] = DEFAULTS["epsilon"], solved_when: Se
                               "with slips have no table tolerance")
     return SweepPlan(tuple(sorted(eps)), tuple(sorted(devices, key=SOLVED_WHEN.index)), tuple(sorted(slips)),
                      tuple(sorted(lengths)), _check.integer(runs, "runs", minimum=1),
-                     tuple(sorted(names, key=list(SERIES).index)), _check.seed(seed, "seed", allow_none=False), tol)
+                     tuple(sorted(names, key=list(SERIES).index)), _check.seed(seed, "seed", allow_none=False), tol,
+                     _check.choice(convention, "convention", CONVENTIONS))
 
 
 def _series_name(name: Any, what: str) -> str:
@@ -280,6 +304,7 @@ class Job:
     lifetime: int
     seed: int
     tol: float = VALUES_TOL  # the values criterion's tolerance (the plan's)
+    convention: str = "paper"  # the reward convention (the plan's)
 
     @property
     def file_name(self) -> str:
@@ -289,11 +314,13 @@ class Job:
                 f"_run{self.lifetime}.json")
 
     def to_json(self) -> dict:
-        """The job as its file records it (``tol`` only when not the default, as in the plan)."""
+        """The job as its file records it (``tol`` and ``convention`` only when not the default, as in the plan)."""
         out = {"epsilon": self.setting.epsilon, "solved_when": self.setting.solved_when, "slip": self.setting.slip,
                "tasks": self.setting.tasks, "series": self.series, "lifetime": self.lifetime, "seed": self.seed}
         if self.tol != VALUES_TOL:
             out["tol"] = self.tol
+        if self.convention != "paper":
+            out["convention"] = self.convention
         return out
 
 
@@ -323,10 +350,20 @@ def run_job(job: Job) -> JobResult:
     if job.series not in SERIES:
         _check.unknown_names([job.series], SERIES, "series")
     series, setting = SERIES[job.series], job.setting
-    (run,) = series.agent(FourRooms(slip_prob=setting.slip), series.distribution, runs=1, tasks=setting.tasks,
+    (run,) = series.agent(sweep_world(setting.slip, job.convention), series.distribution, runs=1, tasks=setting.tasks,
                           seed=lifetime_seed(job.seed, job.lifetime), epsilon=setting.epsilon,
                           solved_when=setting.solved_when, tol=_given_tol(job.tol), progress=False, **series.options)
     return JobResult(tuple(int(n) for n in run.samples), tuple(bool(x) for x in run.learned))
+
+
+def sweep_world(slip: float, convention: str = "paper") -> FourRooms:
+    """The world a sweep's job runs in: Four Rooms at ``slip``, in the paper's reward convention
+    or in the authors' code's (:func:`boolrl.world.authors_rewards`: step −0.1, r_MAX 2, the
+    wrong-goal penalty N, γ = 1; every goal ends an episode in both)."""
+    convention = _check.choice(convention, "convention", CONVENTIONS)
+    if convention == "paper":
+        return FourRooms(slip_prob=slip)
+    return FourRooms(slip_prob=slip, gamma=1.0, rewards=authors_rewards(FourRooms()))
 
 
 def _given_tol(tol: float) -> float | None:
@@ -344,18 +381,19 @@ def computed_as(job: Job) -> Job:
     runs each such lifetime once and writes it under both (:func:`sweep`).
     """
     setting = job.setting
-    mine = _rule(setting.slip, setting.solved_when, job.tol)
-    device = next(d for d in SOLVED_WHEN if _rule(setting.slip, d, job.tol) == mine)
+    mine = _rule(setting.slip, setting.solved_when, job.tol, job.convention)
+    device = next(d for d in SOLVED_WHEN if _rule(setting.slip, d, job.tol, job.convention) == mine)
     return job if device == setting.solved_when else Job(Setting(setting.epsilon, device, setting.slip, setting.tasks),
-                                                         job.series, job.lifetime, job.seed, job.tol)
+                                                         job.series, job.lifetime, job.seed, job.tol, job.convention)
 
 
-def _rule(slip: float, device: str, tol: float) -> tuple | None:
-    """``default_stop``'s (rule, decay) for this slip and device; None where ``tol`` does not apply to it."""
-    key = (slip, device, tol)
+def _rule(slip: float, device: str, tol: float, convention: str = "paper") -> tuple | None:
+    """``default_stop``'s (rule, decay) for this slip, device and convention; None where ``tol``
+    does not apply to it."""
+    key = (slip, device, tol, convention)
     if key not in _RULES:
         try:
-            _RULES[key] = default_stop(FourRooms(slip_prob=slip), device, _given_tol(tol))
+            _RULES[key] = default_stop(sweep_world(slip, convention), device, _given_tol(tol))
         except LifelongError:  # a tolerance the device does not take: no job of a plan has it
             _RULES[key] = None
     return _RULES[key]
@@ -578,7 +616,8 @@ def _started_plan(folder: Path) -> SweepPlan | None:
         raise ExperimentError(f"{path}: not a sweep's plan (format {_FORMAT})")
     try:
         plan = data["plan"]
-        return make_plan(**{name: plan[name] for name in _FLAGS if name != "tol"}, tol=plan.get("tol"))
+        return make_plan(**{name: plan[name] for name in _FLAGS if name not in ("tol", "convention")},
+                         tol=plan.get("tol"), convention=plan.get("convention", "paper"))
     except (KeyError, TypeError, ExperimentError) as exc:
         raise ExperimentError(f"{path}: not a sweep's plan ({exc})") from None
 
@@ -692,7 +731,7 @@ class SweepResult:
         samples, learned = {}, {}
         for setting in plan.settings():
             for name in plan.series:
-                results = [done[Job(setting, name, r, plan.seed, plan.tol)] for r in range(plan.runs)]
+                results = [done[Job(setting, name, r, plan.seed, plan.tol, plan.convention)] for r in range(plan.runs)]
                 samples[setting, name] = np.array([x.samples for x in results], dtype=np.int64)
                 learned[setting, name] = np.array([x.learned for x in results], dtype=bool)
         return cls(plan, samples, learned)
