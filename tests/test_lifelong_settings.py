@@ -83,7 +83,7 @@ def test_lifelong_result_records_the_settings_only_when_not_the_defaults():
 
 def test_a_start_the_agent_does_not_have_is_named():
     with pytest.raises(ExperimentError, match="start .for the compose agent"):
-        lifelong_result(runs=1, tasks=1, start="optimistic")
+        lifelong_result(runs=1, tasks=1, start="published")
     with pytest.raises(ExperimentError, match="start .for the maxqinit agent"):
         lifelong_result(runs=1, tasks=1, agent="maxqinit", start="max")
 
@@ -358,3 +358,27 @@ def test_the_books_epsilon_1_data_is_what_the_code_computes():
         for r, run in enumerate(fresh["runs"]):
             stored = [int(x["samples"]) for x in rows if x["series"] == label and int(x["run"]) == r]
             assert stored == run["samples"], f"{label} run {r}: rerun python -m boolrl reproduce --epsilon 1"
+
+
+def test_the_optimistic_start_is_the_constant_r_max_of_the_world(small):
+    """``start="optimistic"`` is ``start=r_MAX``: 1 in the paper's convention, 2 in the authors'."""
+    kw = dict(runs=2, tasks=5, seed=3, epsilon=1.0)
+    named = run_lifelong(small, "sampled", start="optimistic", **kw)
+    assert [r.to_json() for r in named] == [r.to_json() for r in run_lifelong(small, "sampled", start=1.0, **kw)]
+    assert [r.to_json() for r in named] != [r.to_json() for r in run_lifelong(small, "sampled", **kw)]
+    with pytest.raises(LifelongError, match="few_shot"):
+        run_lifelong(small, "best", runs=1, tasks=1, few_shot=True, start="optimistic")
+
+
+def test_lifelong_runs_in_the_authors_convention_and_says_so(capsys):
+    from boolrl.conventions import four_rooms_in
+
+    result = lifelong_result(runs=1, tasks=2, epsilon=1.0, convention="authors", progress=False)
+    (run,) = run_lifelong(four_rooms_in("authors"), "sampled", runs=1, tasks=2, seed=0, epsilon=1.0)
+    assert result["convention"] == "authors" and result["runs"][0]["samples"] == run.samples
+    assert "convention" not in lifelong_result(runs=1, tasks=1, progress=False)
+    with pytest.raises(ExperimentError, match="convention must be one of 'paper', 'authors', got 'theirs'"):
+        lifelong_result(runs=1, tasks=1, convention="theirs")
+    assert main(["lifelong", "--convention", "authors", "--runs", "1", "--tasks", "2", "--epsilon", "1", "--json",
+                 "--quiet"]) == 0
+    assert json.loads(capsys.readouterr().out)["convention"] == "authors"

@@ -46,7 +46,7 @@ def test_a_finished_sweep_is_one_set_whose_rows_are_the_library_agents_own(refer
     assert json.loads((reference / MANIFEST).read_text())["files"] == ["sweep.csv", "sweep.json"]
     result = sw.read_sweep(reference)
     plan = result.plan
-    assert plan.epsilon == (0.5, 1.0) and plan.series == tuple(sw.SERIES)
+    assert plan.epsilon == (0.5, 1.0) and plan.series == sw.FIGURE3_SERIES  # the default series
     # one lifetime, straight from the library with the lifetime's seed: the sweep's rows are its numbers
     setting = sw.Setting(1.0, "values", 0.0, 3)
     for name, agent, dist in (("D_worst", run_lifelong, "worst"), ("MaxQInit on D_worst", run_maxqinit, "worst")):
@@ -319,3 +319,59 @@ def test_a_finished_sweep_with_a_bad_row_is_named_by_line(reference, tmp_path):
         with pytest.raises(ExperimentError, match=None) as err:
             sw.read_sweep(copy)
         assert words in str(err.value)
+
+
+# ----------------------------------------------------------------------------- the authors' convention
+def test_the_authors_convention_is_recorded_and_its_rows_are_the_library_agents_in_that_world(tmp_path, capsys):
+    series = ["D_worst", "MaxQInit on D_worst"]
+    plan = sw.make_plan(epsilon=[1.0], tasks=[2], runs=1, series=series, convention="authors")
+    assert plan.to_json()["convention"] == "authors" and "convention" not in sw.make_plan(**TINY).to_json()
+    out = tmp_path / "authors"
+    assert main(["sweep", "--out", str(out), "--epsilon", "1", "--tasks", "2", "--runs", "1", "--series", *series,
+                 "--convention", "authors", "--quiet", "--json"]) == 0
+    capsys.readouterr()
+    result = sw.read_sweep(out)
+    assert result.plan == plan and json.loads((out / "sweep.json").read_text())["plan"]["convention"] == "authors"
+    world = sw.sweep_world(0.0, "authors")
+    assert (world.gamma, world.model.rewards.step, world.model.rewards.desired) == (1.0, -0.1, 2.0)
+    setting = sw.Setting(1.0, "values", 0.0, 2)
+    for name, agent in zip(series, (run_lifelong, run_maxqinit)):
+        (run,) = agent(world, "worst", runs=1, tasks=2, seed=sw.lifetime_seed(0, 0), epsilon=1.0, progress=False)
+        assert result.samples[setting, name][0].tolist() == run.samples
+    # the world is the authors': GOQL must learn every goal's walking costs there, so D_worst pays more
+    (paper,) = run_lifelong(FourRooms(), "worst", runs=1, tasks=2, seed=sw.lifetime_seed(0, 0), epsilon=1.0)
+    assert result.samples[setting, "D_worst"][0].sum() > sum(paper.samples)
+    assert all(job.to_json()["convention"] == "authors" for job in plan.jobs())
+    assert "convention" not in sw.make_plan(**TINY).jobs()[0].to_json()
+    # a rerun in the other convention is refused by name; without the flag it is the folder's
+    assert _status(["sweep", "--out", str(out), "--convention", "paper", "--quiet"]) == 2
+    assert "started with --convention authors, not --convention paper" in capsys.readouterr().err
+    assert sw.resolve_plan(out).convention == "authors"
+
+
+def test_a_bad_convention_is_named(tmp_path, capsys):
+    with pytest.raises(ExperimentError, match="convention must be one of 'paper', 'authors', got 'ours'"):
+        sw.make_plan(convention="ours")
+    assert _status(["sweep", "--out", str(tmp_path / "new"), "--convention", "ours", "--quiet"]) == 2
+    assert "argument --convention: invalid choice: 'ours'" in capsys.readouterr().err
+    assert not (tmp_path / "new").exists()
+
+
+@pytest.mark.parametrize("name, agent, distribution, options", [
+    ("MaxQInit (published)", run_maxqinit, "sampled", {"start": "optimistic"}),
+    ("MaxQInit (published) on D_worst", run_maxqinit, "worst", {"start": "optimistic"}),
+    ("D_worst, MaxQInit start", run_lifelong, "worst", {"start": "max"}),
+    ("D_sampled, MaxQInit start", run_lifelong, "sampled", {"start": "max"}),
+    ("D_worst, optimistic start", run_lifelong, "worst", {"start": 1.0}),  # r_MAX of the paper's convention
+])
+def test_each_variant_series_is_its_agent_with_its_option(small, name, agent, distribution, options, monkeypatch):
+    """A job of the series gives the agent's own numbers with that option, and differs from the plain agent's
+    (so the option reaches it). Run on the small world of tests/conftest.py to stay fast."""
+    monkeypatch.setattr(sw, "sweep_world", lambda slip, convention="paper": small)
+    job = sw.Job(sw.Setting(1.0, "values", 0.0, 6), name, 0, 0)
+    result = sw.run_job(job)
+    kw = dict(runs=1, tasks=6, seed=sw.lifetime_seed(0, 0), epsilon=1.0, progress=False)
+    (run,) = agent(small, distribution, **options, **kw)
+    (plain,) = agent(small, distribution, **kw)
+    assert list(result.samples) == run.samples != plain.samples
+    assert list(result.learned) == run.learned

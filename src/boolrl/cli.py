@@ -194,8 +194,12 @@ def _add_lifelong(sub: Any) -> None:
     _add_learner_settings(p, "the agent")
     p.add_argument("--start", choices=("zeros", "max", "optimistic"), default="zeros",
                    help="where learning a task starts: zeros (default); max = compose/mask agents: the max over the "
-                        "library's EVFs, MaxQInit for EVFs (beyond the paper); optimistic = maxqinit agent: MaxQInit "
+                        "library's EVFs, MaxQInit for EVFs (beyond the paper); optimistic = compose/mask agents: "
+                        "every entry at r_MAX (an optimistic start, beyond the paper); maxqinit agent: MaxQInit "
                         "as Abel et al. (2018) publish it, --vmax for the first --optimistic-tasks tasks, then the max")
+    p.add_argument("--convention", choices=("paper", "authors"), default="paper",
+                   help="reward convention: paper (default; goal reward 1, gamma 0.95) or authors (their code's: "
+                        "step -0.1, goal 2, wrong-goal penalty, gamma 1)")
     p.add_argument("--optimistic-tasks", type=_argument(int, lambda v, name: _check.integer(
                        v, name, minimum=0, maximum=LIMITS["tasks"])), default=20, metavar="M",
                    help="with --start optimistic: tasks that start from --vmax (default 20, the authors' code)")
@@ -239,7 +243,7 @@ def _cmd_lifelong(args: argparse.Namespace) -> int:
         distribution=args.distribution, runs=args.runs, tasks=args.tasks, agent=args.agent, slip=args.slip,
         few_shot=args.few_shot, seed=args.seed, solved_when=args.solved_when, epsilon=args.epsilon, alpha=args.alpha,
         start=args.start, optimistic_tasks=args.optimistic_tasks, vmax=args.vmax, tol=args.tol,
-        progress=_progress(args)),
+        convention=args.convention, progress=_progress(args)),
         write, summarise_lifelong)
 
 

@@ -22,7 +22,31 @@ from .planning import PlanningError, evaluate, one_blas_thread, solve_q
 from .tasks import Task, as_bits
 from .world import FourRooms, GridMap, HasModel, authors_rewards, check_world
 
-__all__ = ["ConventionGap", "compare_conventions", "optimal_actions", "ends_at_desired"]
+__all__ = ["CONVENTIONS", "four_rooms_in", "ConventionGap", "compare_conventions", "optimal_actions", "ends_at_desired"]
+
+#: The two reward conventions an experiment can run in (``--convention`` of ``lifelong`` and ``sweep``).
+CONVENTIONS = ("paper", "authors")
+
+
+def four_rooms_in(convention: str = "paper", slip_prob: float = 0.0) -> FourRooms:
+    """The Four Rooms world of the experiments in a reward convention.
+
+    ``"paper"``: :class:`FourRooms` as it is (1 at a desired goal, 0 elsewhere, γ = 0.95).
+    ``"authors"``: the authors' code's setting — :func:`boolrl.world.authors_rewards` (step
+    −0.1, 2 at a desired goal, r_MIN = −0.1 at an undesired one, the wrong-goal penalty N of
+    the extended reward) with γ = 1. Every goal ends an episode in both (the authors' "same
+    terminal states" setting, that of their main experiments).
+
+    Raises
+    ------
+    WorldError
+        ``convention`` is not one of :data:`CONVENTIONS` (or a bad ``slip_prob``).
+    """
+    if convention not in CONVENTIONS:
+        raise WorldError(f"convention must be one of {', '.join(map(repr, CONVENTIONS))}, got {convention!r:.80}")
+    if convention == "paper":
+        return FourRooms(slip_prob=slip_prob)
+    return FourRooms(slip_prob=slip_prob, gamma=1.0, rewards=authors_rewards(FourRooms()))
 
 #: Actions within this of the best are all optimal (ties are real: e.g. two equal routes).
 TIE_TOL = 1e-9

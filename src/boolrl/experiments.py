@@ -38,6 +38,7 @@ from .lifelong import (DEFAULT_ALPHA, DEFAULT_EPSILON, MAXQINIT_OPTIMISTIC_TASKS
                        default_stop, run_lifelong, run_maxqinit, seed_sequence, values_tol)
 from .minimise import products_text
 from .outputs import OutputError, claim_out_dir, output_set, write_file
+from .conventions import CONVENTIONS, four_rooms_in
 from .planning import evaluate, solve_evf, solve_q
 from .tasks import Task, base_tasks
 from .world import FourRooms
@@ -68,14 +69,15 @@ def lifelong_result(*, distribution: str = "sampled", runs: int = 25, tasks: int
                     slip: float = 0.0, few_shot: bool = False, seed: int = 0, solved_when: str = "values",
                     epsilon: float = DEFAULT_EPSILON, alpha: float = DEFAULT_ALPHA, start: str = "zeros",
                     optimistic_tasks: int = MAXQINIT_OPTIMISTIC_TASKS, vmax: float | None = None,
-                    tol: float | None = None, progress: bool | None = None) -> dict:
+                    tol: float | None = None, convention: str = "paper", progress: bool | None = None) -> dict:
     """Run lifelong agents and return the JSON-ready result.
 
     Returns ``{"distribution", "agent", "slip_prob", "few_shot", "seed",
     "runs": [{"learned", "samples", "expressions", "returns", "optimal"}, ...]}``, plus each
     setting that is not its default — ``"solved_when"`` (default ``"values"``), ``"epsilon"``
     (0.5), ``"alpha"`` (1), ``"start"`` (``"zeros"``; ``few_shot`` has its own key), ``"tol"``
-    (the values criterion's tolerance, 1e-3; :func:`boolrl.lifelong.values_tol`) and, for
+    (the values criterion's tolerance, 1e-3; :func:`boolrl.lifelong.values_tol`),
+    ``"convention"`` (``"paper"``; ``"authors"``: :func:`boolrl.conventions.four_rooms_in`) and, for
     the optimistic MaxQInit start, ``"optimistic_tasks"`` and ``"vmax"`` — so that default
     results read exactly as before the options existed, and a result says which settings
     made it.
@@ -93,7 +95,7 @@ def lifelong_result(*, distribution: str = "sampled", runs: int = 25, tasks: int
     """
     _check.choice(agent, "agent", AGENTS)
     seed = _check.seed(seed, "seed")
-    env = FourRooms(slip_prob=slip)
+    env = four_rooms_in(_check.choice(convention, "convention", CONVENTIONS), slip)
     if agent in ("compose", "mask"):
         start = _check.choice(start, f"start (for the {agent} agent)", STARTS)
         start = "few_shot" if few_shot and start == "zeros" else start  # run_lifelong refuses a conflict
@@ -110,7 +112,8 @@ def lifelong_result(*, distribution: str = "sampled", runs: int = 25, tasks: int
     result = {"distribution": distribution, "agent": agent, "slip_prob": env.slip_prob, "few_shot": few_shot,
               "seed": seed, "runs": [r.to_json() for r in out]}
     settings = {"solved_when": (solved_when, "values"), "epsilon": (float(epsilon), DEFAULT_EPSILON),
-                "alpha": (float(alpha), DEFAULT_ALPHA), "start": (start, "few_shot" if few_shot else "zeros")}
+                "alpha": (float(alpha), DEFAULT_ALPHA), "start": (start, "few_shot" if few_shot else "zeros"),
+                "convention": (convention, "paper")}
     result.update({key: value for key, (value, default) in settings.items() if value != default})
     if tol is not None:  # checked by the agent: a number where it applies
         result["tol"] = float(tol)

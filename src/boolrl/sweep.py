@@ -47,11 +47,12 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .checks import Checks
+from .conventions import CONVENTIONS, four_rooms_in
 from .errors import ExperimentError, LifelongError, OutputError
 from .lifelong import (SOLVED_WHEN, VALUES_TOL, LifelongRun, default_stop, run_lifelong, run_maxqinit,
                        seed_sequence)
 from .outputs import MANIFEST, check_out_dir, claim_out_dir, output_set, write_file
-from .world import FourRooms, authors_rewards
+from .world import FourRooms
 
 __all__ = ["Series", "SERIES", "FIGURE3_SERIES", "CONVENTIONS", "REFERENCE", "sweep_world", "Setting", "SweepPlan", "Job", "JobResult", "SweepResult",
            "make_plan", "resolve_plan", "lifetime_seed", "run_job", "computed_as", "sweep", "read_sweep", "report",
@@ -109,8 +110,6 @@ SERIES: dict[str, Series] = {
 #: The series of the paper's Figure 3 (and the baseline on D_worst's tasks): a sweep's default.
 FIGURE3_SERIES = ("D_worst", "D_sampled", "D_best", "MaxQInit", "MaxQInit on D_worst")
 
-#: The reward conventions a sweep can run in (``--convention``; :func:`sweep_world`).
-CONVENTIONS = ("paper", "authors")
 
 #: The series the paper's worst-case claim is about: the verdict table sets it against every baseline.
 REFERENCE = "D_worst"
@@ -357,13 +356,9 @@ def run_job(job: Job) -> JobResult:
 
 
 def sweep_world(slip: float, convention: str = "paper") -> FourRooms:
-    """The world a sweep's job runs in: Four Rooms at ``slip``, in the paper's reward convention
-    or in the authors' code's (:func:`boolrl.world.authors_rewards`: step −0.1, r_MAX 2, the
-    wrong-goal penalty N, γ = 1; every goal ends an episode in both)."""
-    convention = _check.choice(convention, "convention", CONVENTIONS)
-    if convention == "paper":
-        return FourRooms(slip_prob=slip)
-    return FourRooms(slip_prob=slip, gamma=1.0, rewards=authors_rewards(FourRooms()))
+    """The world a sweep's job runs in: Four Rooms at ``slip`` in ``convention``
+    (:func:`boolrl.conventions.four_rooms_in`)."""
+    return four_rooms_in(_check.choice(convention, "convention", CONVENTIONS), slip)
 
 
 def _given_tol(tol: float) -> float | None:
