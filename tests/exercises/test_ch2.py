@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from exercise_asserts import wrong
+from wrong_answers import forgetful_negate
 
 from boolrl import Task, base_tasks, table1_base_tasks
 from boolrl.book import exercises as ex
@@ -73,21 +74,13 @@ def test_check_base_tasks_by_hand():
         ex.check_base_tasks_by_hand(["0"], n_goals=40)
 
 
-def _forgetful_negate(task, known):
-    """The chapter's buggy negation: with respect to the goals the known tasks desire."""
-    goals = Task.empty(task.n_goals)
-    for t in known:
-        goals = goals | t
-    return goals & ~task
-
-
 def test_check_task_negation_finds_the_forgotten_goals():
     assert ex.check_task_negation(lambda task, known: ~task)
     assert ex.check_task_negation(lambda task, known: Task.full(task.n_goals) & ~task)
     # the bug shows with Table 1's bases, which leave g_0 undesired
     m_a, m_b = table1_base_tasks(4)
-    assert _forgetful_negate(m_a, [m_a, m_b]) == Task([0, 1, 0, 0]) != ~m_a
-    wrong(ex.check_task_negation(_forgetful_negate), "only over the goals the known tasks desire", "M_MAX")
+    assert forgetful_negate(m_a, [m_a, m_b]) == Task([0, 1, 0, 0]) != ~m_a
+    wrong(ex.check_task_negation(forgetful_negate), "only over the goals the known tasks desire", "M_MAX")
     wrong(ex.check_task_negation(lambda task, known: task), "¬ of it is")
     assert ex.check_task_negation(lambda task, known: ~task.bits)       # a bool vector is a task too
     wrong(ex.check_task_negation(lambda task, known: Task(~task.bits[:-1])), "goals, not")

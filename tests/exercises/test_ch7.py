@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 from exercise_asserts import wrong
+from wrong_answers import error_bound_with
 
 from boolrl import FourRooms, Task, solve_evf
 from boolrl.book import exercises as ex
@@ -29,25 +30,15 @@ def test_check_slip_gap_against_exact_evaluation():
     assert ex.check_slip_gap(0.0, Task.from_goals(ENV.goals, [(1, 1), (1, 5)]), 0.0)
 
 
-def _bound(not_rule, join=max):
-    """A composed_error in the exercise's form, with the given rules for ¬ and for ∨/∧."""
-    def composed_error(expr, errors, eps_max):
-        if isinstance(expr, str):
-            return errors[expr]
-        op, *args = expr
-        inner = [composed_error(a, errors, eps_max) for a in args]
-        return not_rule(eps_max, inner[0]) if op == "not" else join(inner)
-    return composed_error
-
-
 def test_check_error_bound_accepts_the_fix_and_names_each_bug():
-    assert ex.check_error_bound(_bound(lambda m, e: m + e))
-    wrong(ex.check_error_bound(_bound(lambda m, e: m - e)), "do not subtract", "ε_MAX + ε")   # the exercise's bug
-    wrong(ex.check_error_bound(_bound(lambda m, e: abs(m - e))), "even in absolute value")
-    wrong(ex.check_error_bound(_bound(lambda m, e: e)), "reads Q̂_MAX as well")
-    wrong(ex.check_error_bound(_bound(lambda m, e: m)), "reads its argument as well")
-    wrong(ex.check_error_bound(_bound(lambda m, e: m + e, join=sum)), "valid bound, but not the best")
-    wrong(ex.check_error_bound(_bound(lambda m, e: m + e, join=min)), "keep the worst error")
+    assert ex.check_error_bound(error_bound_with(lambda m, e: m + e))
+    # the exercise's bug
+    wrong(ex.check_error_bound(error_bound_with(lambda m, e: m - e)), "do not subtract", "ε_MAX + ε")
+    wrong(ex.check_error_bound(error_bound_with(lambda m, e: abs(m - e))), "even in absolute value")
+    wrong(ex.check_error_bound(error_bound_with(lambda m, e: e)), "reads Q̂_MAX as well")
+    wrong(ex.check_error_bound(error_bound_with(lambda m, e: m)), "reads its argument as well")
+    wrong(ex.check_error_bound(error_bound_with(lambda m, e: m + e, join=sum)), "valid bound, but not the best")
+    wrong(ex.check_error_bound(error_bound_with(lambda m, e: m + e, join=min)), "keep the worst error")
     wrong(ex.check_error_bound(lambda expr, errors, eps_max: "0.1"), "must return a number")
     wrong(ex.check_error_bound(lambda expr, errors, eps_max: errors[expr]), "raised")
     wrong(ex.check_error_bound(3), "should be a function")

@@ -15,6 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+from wrong_answers import error_bound_with, forgetful_negate
 
 from boolrl import LEFT, STAY, FourRooms, Task, base_tasks, library_evfs, solve_evf, solve_q, table1_base_tasks
 from boolrl.book.exercises.common import GRADED_MODE_ENV, GRADED_NOTE
@@ -82,16 +83,8 @@ def _w_2_3():
             ["00111", "01100", "10101"], ["00011", "01110", "10101"], ["00011", "01100"]]
 
 
-def _forgetful_negate(task, known):
-    """Chapter 2's buggy negation, over the goals the known tasks desire."""
-    goals = Task.empty(task.n_goals)
-    for t in known:
-        goals = goals | t
-    return goals & ~task
-
-
 def _w_2_4():
-    return [_forgetful_negate, lambda task, known: task, lambda task, known: Task.full(task.n_goals)]
+    return [forgetful_negate, lambda task, known: task, lambda task, known: Task.full(task.n_goals)]
 
 
 def _w_3_1():
@@ -185,14 +178,7 @@ def _w_7_1():
 
 
 def _w_7_2():
-    def bound(not_rule, join=max):
-        def composed_error(expr, errors, eps_max):
-            if isinstance(expr, str):
-                return errors[expr]
-            op, *args = expr
-            inner = [composed_error(a, errors, eps_max) for a in args]
-            return not_rule(eps_max, inner[0]) if op == "not" else join(inner)
-        return composed_error
+    bound = error_bound_with
     return [bound(lambda m, e: m - e), bound(lambda m, e: e), bound(lambda m, e: m + e, join=min),
             bound(lambda m, e: 2 * m + e)]
 
