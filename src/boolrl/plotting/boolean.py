@@ -25,6 +25,7 @@ from matplotlib.patches import FancyBboxPatch, Rectangle
 from ..minimise import Product, library_bits, sum_of_products
 from ..tasks import Task, as_bits
 from ..world import FourRooms, check_world
+from .maps import frame_map
 from .style import PALETTE, PlottingError, new_axes
 
 __all__ = ["signature_classes", "ClassMap", "signature_map", "KarnaughMap", "karnaugh_map", "gray_code"]
@@ -138,14 +139,7 @@ def signature_map(env: FourRooms, learned: Mapping[str, Task], target: Task | No
             colour = 0.3 * colour + 0.7 * np.array(floor)  # faded: the target does not desire it
         rgb[r, c] = colour
     ax.imshow(rgb, interpolation="nearest")
-    h, w = env.free.shape
-    ax.set_xlim(-0.5, w - 0.5)
-    ax.set_ylim(h - 0.5, -0.5)
-    ax.set_aspect("equal")
-    ax.set_xticks([])
-    ax.set_yticks([])
-    for spine in ax.spines.values():
-        spine.set_visible(False)
+    frame_map(ax, env.free.shape)
     for g, (r, c) in enumerate(env.goals):
         k = classes[g]
         if k in shared:

@@ -107,7 +107,17 @@ def _q_of(env: FourRooms, source: EVF | np.ndarray, goal: int | tuple[int, int] 
 
 
 # ----------------------------------------------------------------------------- the map
-def _style(ax: Axes, shape: tuple[int, int]) -> None:
+def frame_map(ax: Axes, shape: tuple[int, int]) -> None:
+    """Frame a map image drawn with ``imshow``: one unit a cell, row 0 at the top, square cells,
+    no ticks, no box. Every map picture (:func:`draw_map`, :class:`ValueMap`, the signature map
+    of :mod:`boolrl.plotting.boolean`) is framed by this.
+
+    Parameters
+    ----------
+    ax : Axes
+    shape : (H, W)
+        The map's rows and columns.
+    """
     h, w = shape
     ax.set_xlim(-0.5, w - 0.5)
     ax.set_ylim(h - 0.5, -0.5)
@@ -174,7 +184,7 @@ def draw_map(
         cat[r, c] = 3 if desired else 2
     cmap = ListedColormap([PALETTE["wall"], PALETTE["floor"], PALETTE["goal"], PALETTE["blue"]])
     ax.imshow(cat, cmap=cmap, vmin=-0.5, vmax=3.5, interpolation="nearest")
-    _style(ax, cat.shape)
+    frame_map(ax, cat.shape)
     _grid_lines(ax, env)
     names = _goal_labels(env, labels)
     if names is not None:
@@ -236,7 +246,7 @@ class ValueMap:
         self._x, self._y, *_ = arrow_field(env, np.zeros(env.n_states, dtype=int))
         self.image = self.ax.imshow(np.full((h, w), np.nan), cmap=_value_cmap(), vmin=vmin, vmax=vmax,
                                     interpolation="nearest")
-        _style(self.ax, (h, w))
+        frame_map(self.ax, (h, w))
         nan = np.full(env.n_states, np.nan)
         # Sizes in axes-width units, so arrows keep their share of a cell at any figure
         # size: shaft 1/8 of a cell wide, head about half a cell.
