@@ -27,16 +27,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from boolrl import FourRooms, LibraryError, SkillLibrary, Task, solve_evf
+from boolrl import LibraryError, SkillLibrary, Task, solve_evf
 from boolrl.library_file import MAX_META_BYTES, MAX_VALUES_BYTES, TEMP_MARK, _digest, write_library
-
-SMALL = "#######\n#.....#\n#.#.#.#\n#.....#\n#######"
-SMALL_GOALS = [(1, 1), (1, 5), (3, 1), (3, 5), (2, 3), (1, 3)]
 
 
 @pytest.fixture(scope="module")
-def env():
-    return FourRooms(layout=SMALL, goals=SMALL_GOALS, max_steps=50)
+def env(small):
+    """The small lifelong world of tests/conftest.py, under the name these tests use."""
+    return small
 
 
 @pytest.fixture(scope="module")
@@ -417,7 +415,7 @@ def test_a_save_killed_mid_write_is_cleaned_by_the_next_save(env, library, tmp_p
         "import os, time\n"
         "import boolrl.library_file as lf\n"
         "from boolrl import FourRooms, SkillLibrary\n"
-        f"env = FourRooms(layout={SMALL!r}, goals={SMALL_GOALS!r}, max_steps=50)\n"
+        f"env = FourRooms(layout={env.layout!r}, goals={list(env.goals)!r}, max_steps={env.max_steps})\n"
         f"lib = SkillLibrary.load({str(path)!r}, env)\n"
         "real_open = os.fdopen\n"
         "# the file object of the save writes 100 bytes, then hangs, as a slow disk would\n"
