@@ -11,7 +11,7 @@ DATA = Path(__file__).resolve().parents[1] / "book" / "_data" / "sweep"
 #: The verdict's series: D_worst and the two baselines (a sweep may hold more).
 VERDICT = ("D_worst", "MaxQInit", "MaxQInit on D_worst")
 
-#: Each committed sweep: its grid, its lifetimes, and one job (setting, series) rerun here, chosen cheap.
+#: Each committed sweep of the verdict map: its grid, its lifetimes, and one job (setting, series) rerun here, chosen cheap.
 SWEEPS = {
     "values25": ({"epsilon": (0.1, 0.25, 0.5, 0.75, 1.0), "solved_when": ("values",), "slip": (0.0,), "tasks": (50,)},
                  25, (sweep.Setting(1.0, "values", 0.0, 50), "D_worst")),
@@ -24,8 +24,38 @@ SWEEPS = {
 }
 
 
-def test_every_committed_sweep_is_one_chapter_6_reads():
-    assert sorted(p.name for p in DATA.iterdir() if p.is_dir()) == sorted(SWEEPS)
+#: The sweeps that vary the baseline, the start or the convention on the verdict map's lifetimes: grid, lifetimes,
+#: convention, series, and one cheap job rerun here.
+BOTH = ("values", "policy")
+VARIANTS = {
+    "published25": ({"epsilon": (0.1, 0.25, 0.5, 0.75, 1.0), "solved_when": BOTH, "slip": (0.0,), "tasks": (50,)}, 25,
+                    "paper", ("MaxQInit (published)", "MaxQInit (published) on D_worst"),
+                    (sweep.Setting(1.0, "policy", 0.0, 50), "MaxQInit (published)")),
+}
+
+
+def test_every_committed_sweep_is_one_the_book_reads():
+    assert sorted(p.name for p in DATA.iterdir() if p.is_dir()) == sorted([*SWEEPS, *VARIANTS])
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_a_variant_sweep_is_finished_with_its_plan_and_is_what_the_code_computes_today(name):
+    grid, runs, convention, series, (setting, rerun) = VARIANTS[name]
+    result = sweep.read_sweep(DATA / name)
+    assert {key: getattr(result.plan, key) for key in grid} == grid
+    assert (result.plan.runs, result.plan.convention, result.plan.series, result.plan.seed) == (runs, convention,
+                                                                                                  series, 0)
+    fresh = sweep.run_job(sweep.Job(setting, rerun, 0, 0, result.plan.tol, convention))
+    assert list(fresh.samples) == result.samples[setting, rerun][0].tolist(), \
+        f"rerun the command in book/_data/sweep/{name}/sweep.json's plan"
+
+
+def test_the_variant_sweeps_share_the_verdict_maps_lifetimes():
+    # the ledger and chapters 6 and 7 set the variants beside values25/policy25 lifetime by lifetime: the same
+    # tasks (seed 0)
+    # MaxQInit's variants learn every task; the published one meets D_worst's tasks on D_worst
+    published = sweep.read_sweep(DATA / "published25")
+    assert all(published.learned[key].all() for key in published.learned)
 
 
 @pytest.mark.parametrize("name", SWEEPS)

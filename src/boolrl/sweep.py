@@ -190,9 +190,10 @@ class SweepPlan:
         return out
 
     def flags(self, names: Sequence[str] | None = None) -> str:
-        """The command-line flags that make this plan (``names``: only these fields)."""
+        """The command-line flags that make this plan (``names``: only these fields; without
+        ``names`` the paper's convention, the default, goes without saying)."""
         parts = []
-        for name in names or _FLAGS:
+        for name in names or [n for n in _FLAGS if n != "convention" or self.convention != "paper"]:
             value = getattr(self, name)
             values = value if isinstance(value, tuple) else (value,)
             parts.append(" ".join([_FLAGS[name], *(_quote(v) if isinstance(v, str) else _number(v) for v in values)]))
