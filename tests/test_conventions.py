@@ -187,3 +187,16 @@ def test_ends_at_desired_matches_iterating_the_absorbing_chain_and_names_a_bad_p
     stay[:] = STAY
     with pytest.raises(PlanningError, match="never ends"):
         ends_at_desired(ssp, task, stay)
+
+
+def test_four_rooms_in_builds_each_convention_and_names_a_bad_one():
+    from boolrl.conventions import four_rooms_in
+    from boolrl.errors import WorldError
+    from boolrl.world import FourRooms, authors_rewards
+
+    paper, authors = four_rooms_in("paper", 0.1), four_rooms_in("authors", 0.1)
+    assert paper.spec_key == FourRooms(slip_prob=0.1).spec_key
+    assert authors.spec_key == FourRooms(slip_prob=0.1, gamma=1.0, rewards=authors_rewards(FourRooms())).spec_key
+    assert (authors.gamma, authors.model.rewards.desired, authors.slip_prob) == (1.0, 2.0, 0.1)
+    with pytest.raises(WorldError, match="convention must be one of 'paper', 'authors', got 'ssp'"):
+        four_rooms_in("ssp")
