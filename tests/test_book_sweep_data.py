@@ -1,7 +1,9 @@
-"""The verdict-map sweeps chapter 6 reads (book/_data/sweep/) are whole and are what the code computes."""
+"""The sweeps the book reads (book/_data/sweep/: the verdict map of chapter 6, and the variants the ledger and
+chapters 6 and 7 set beside it) are whole and are what the code computes."""
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from boolrl import sweep
@@ -31,6 +33,12 @@ VARIANTS = {
     "published25": ({"epsilon": (0.1, 0.25, 0.5, 0.75, 1.0), "solved_when": BOTH, "slip": (0.0,), "tasks": (50,)}, 25,
                     "paper", ("MaxQInit (published)", "MaxQInit (published) on D_worst"),
                     (sweep.Setting(1.0, "policy", 0.0, 50), "MaxQInit (published)")),
+    "starts10": ({"epsilon": (0.5, 1.0), "solved_when": BOTH, "slip": (0.0,), "tasks": (50,)}, 10, "paper",
+                 ("D_worst, MaxQInit start", "D_sampled, MaxQInit start", "D_worst, optimistic start"),
+                 (sweep.Setting(1.0, "policy", 0.0, 50), "D_sampled, MaxQInit start")),
+    "authors25": ({"epsilon": (0.1, 0.25, 0.5, 0.75, 1.0), "solved_when": BOTH, "slip": (0.0,), "tasks": (50,)}, 25,
+                  "authors", ("D_worst", "D_sampled", "D_best", "MaxQInit", "MaxQInit on D_worst"),
+                  (sweep.Setting(1.0, "policy", 0.0, 50), "MaxQInit on D_worst")),
 }
 
 
@@ -52,7 +60,18 @@ def test_a_variant_sweep_is_finished_with_its_plan_and_is_what_the_code_computes
 
 def test_the_variant_sweeps_share_the_verdict_maps_lifetimes():
     # the ledger and chapters 6 and 7 set the variants beside values25/policy25 lifetime by lifetime: the same
-    # tasks (seed 0)
+    # tasks (seed 0), so Algorithm 1's decisions with a MaxQInit start are those from zeros, task by task
+    ours = {criterion: sweep.read_sweep(DATA / f"{criterion}25") for criterion in BOTH}
+    starts = sweep.read_sweep(DATA / "starts10")
+    from boolrl.lifelong import make_distribution, plan_lifelong, seed_sequence
+
+    planned = np.array([[d.learn for d in plan_lifelong(make_distribution(   # Algorithm 1's D_sampled decisions in
+        "sampled", 40, seed_sequence(sweep.lifetime_seed(0, r), 0, 0)).take(50))]  # the sweep's lifetime r
+        for r in range(starts.plan.runs)])
+    for setting in starts.plan.settings():
+        assert (starts.learned[setting, "D_worst, MaxQInit start"]
+                == ours[setting.solved_when].learned[setting, "D_worst"][:starts.plan.runs]).all()
+        assert (starts.learned[setting, "D_sampled, MaxQInit start"] == planned).all()
     # MaxQInit's variants learn every task; the published one meets D_worst's tasks on D_worst
     published = sweep.read_sweep(DATA / "published25")
     assert all(published.learned[key].all() for key in published.learned)
