@@ -9,7 +9,7 @@ the world is deterministic.
 import numpy as np
 import pytest
 
-from boolrl import FourRooms, Task, WorldError, base_tasks, compose, evaluate, solve_evf, solve_q, sop
+from boolrl import STAY, FourRooms, Task, WorldError, base_tasks, compose, evaluate, solve_evf, solve_q, sop
 from boolrl.planning import extended_reward
 from boolrl.world import PAPER_REWARDS, Rewards, authors_rewards, diameter
 
@@ -127,7 +127,6 @@ def test_without_slips_the_conventions_agree_everywhere():
 
 
 def test_with_slips_they_disagree_and_a_policy_loses_return_under_the_other():
-    from boolrl import STAY
     from boolrl.conventions import compare_conventions
 
     env = FourRooms(slip_prob=0.1)
@@ -192,11 +191,16 @@ def test_ends_at_desired_matches_iterating_the_absorbing_chain_and_names_a_bad_p
 def test_four_rooms_in_builds_each_convention_and_names_a_bad_one():
     from boolrl.conventions import four_rooms_in
     from boolrl.errors import WorldError
-    from boolrl.world import FourRooms, authors_rewards
 
     paper, authors = four_rooms_in("paper", 0.1), four_rooms_in("authors", 0.1)
-    assert paper.spec_key == FourRooms(slip_prob=0.1).spec_key
-    assert authors.spec_key == FourRooms(slip_prob=0.1, gamma=1.0, rewards=authors_rewards(FourRooms())).spec_key
-    assert (authors.gamma, authors.model.rewards.desired, authors.slip_prob) == (1.0, 2.0, 0.1)
+    assert (paper.gamma, paper.slip_prob) == (0.95, 0.1) and (authors.gamma, authors.slip_prob) == (1.0, 0.1)
+    # the planner in each world, against values known by hand: STAY on a goal ends the episode and pays the goal's
+    # reward: 1 (paper) or 2 (authors) where desired, 0 or r_MIN = −0.1 where not; the authors' N is (−0.1 − 2)·22
+    one_goal = Task(np.arange(paper.n_goals) == 7)
+    desired, other = paper.state_of(paper.goals[7]), paper.state_of(paper.goals[8])
+    for world, (r_max, r_min) in ((paper, (1.0, 0.0)), (authors, (2.0, -0.1))):
+        q = solve_q(world, one_goal)
+        assert q[desired, STAY] == pytest.approx(r_max, abs=1e-12) and q[other, STAY] == pytest.approx(r_min, abs=1e-12)
+    assert authors.model.rewards.wrong_goal == pytest.approx(-46.2)
     with pytest.raises(WorldError, match="convention must be one of 'paper', 'authors', got 'ssp'"):
         four_rooms_in("ssp")

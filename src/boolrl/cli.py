@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from .checks import Checks
+from .conventions import CONVENTIONS
 from .errors import BoolrlError, ExperimentError, OutputError
 from .outputs import claim_out_dir, output_set, write_file
 
@@ -197,7 +198,7 @@ def _add_lifelong(sub: Any) -> None:
                         "library's EVFs, MaxQInit for EVFs (beyond the paper); optimistic = compose/mask agents: "
                         "every entry at r_MAX (an optimistic start, beyond the paper); maxqinit agent: MaxQInit "
                         "as Abel et al. (2018) publish it, --vmax for the first --optimistic-tasks tasks, then the max")
-    p.add_argument("--convention", choices=("paper", "authors"), default="paper",
+    p.add_argument("--convention", choices=CONVENTIONS, default="paper",
                    help="reward convention: paper (default; goal reward 1, gamma 0.95) or authors (their code's: "
                         "step -0.1, goal 2, wrong-goal penalty, gamma 1)")
     p.add_argument("--optimistic-tasks", type=_argument(int, lambda v, name: _check.integer(
@@ -389,7 +390,7 @@ def _add_sweep(sub: Any) -> None:
                    help=f"series to run, of {', '.join(repr(n) for n in SERIES)} (default Figure 3's: "
                         f"{', '.join(repr(n) for n in DEFAULTS['series'])})")
     p.add_argument("--seed", type=_seed, help=f"random seed, a non-negative integer (default {DEFAULTS['seed']})")
-    p.add_argument("--convention", choices=("paper", "authors"), default=None,
+    p.add_argument("--convention", choices=CONVENTIONS, default=None,
                    help="reward convention of every job: paper (default; goal reward 1, gamma 0.95) or authors "
                         "(their code's: step -0.1, goal 2, wrong-goal penalty, gamma 1); recorded in sweep.json "
                         "when not the default")

@@ -32,13 +32,13 @@ import numpy as np
 
 from .learning import goql
 from .checks import Checks
+from .conventions import CONVENTIONS, four_rooms_in
 from .errors import ExperimentError
 from .library import SkillLibrary, skill_name
 from .lifelong import (DEFAULT_ALPHA, DEFAULT_EPSILON, MAXQINIT_OPTIMISTIC_TASKS, MAXQINIT_STARTS, SOLVED_WHEN, STARTS,
                        default_stop, run_lifelong, run_maxqinit, seed_sequence, values_tol)
 from .minimise import products_text
 from .outputs import OutputError, claim_out_dir, output_set, write_file
-from .conventions import CONVENTIONS, four_rooms_in
 from .planning import evaluate, solve_evf, solve_q
 from .tasks import Task, base_tasks
 from .world import FourRooms

@@ -54,8 +54,8 @@ from .lifelong import (SOLVED_WHEN, VALUES_TOL, LifelongRun, default_stop, run_l
 from .outputs import MANIFEST, check_out_dir, claim_out_dir, output_set, write_file
 from .world import FourRooms
 
-__all__ = ["Series", "SERIES", "FIGURE3_SERIES", "CONVENTIONS", "REFERENCE", "sweep_world", "Setting", "SweepPlan", "Job", "JobResult", "SweepResult",
-           "make_plan", "resolve_plan", "lifetime_seed", "run_job", "computed_as", "sweep", "read_sweep", "report",
+__all__ = ["Series", "SERIES", "FIGURE3_SERIES", "CONVENTIONS", "REFERENCE", "sweep_world", "Setting", "SweepPlan",
+           "Job", "JobResult", "SweepResult", "make_plan", "resolve_plan", "lifetime_seed", "run_job", "computed_as", "sweep", "read_sweep", "report",
            "local_executor", "dask_executor"]
 
 _check = Checks(ExperimentError)
@@ -109,7 +109,6 @@ SERIES: dict[str, Series] = {
 
 #: The series of the paper's Figure 3 (and the baseline on D_worst's tasks): a sweep's default.
 FIGURE3_SERIES = ("D_worst", "D_sampled", "D_best", "MaxQInit", "MaxQInit on D_worst")
-
 
 #: The series the paper's worst-case claim is about: the verdict table sets it against every baseline.
 REFERENCE = "D_worst"
